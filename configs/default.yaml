@@ -1,0 +1,81 @@
+# aerotact configuration; every field is optional (omitted fields keep their defaults).
+vehicle:
+  name: t960_tilt30
+  airframe_mass_kg: 4.0  # Airframe with battery, before payload (PX4 t960_tilt30 model: 4.0 kg).
+  airframe_inertia_kgm2: [0.18, 0.18, 0.3]  # Principal inertia of the airframe about its CoM (PX4 t960_tilt30 SDF).
+  rotors:
+    count: 6  # Number of rotors: 6 (allocation assumes a square 6 x 6 B).
+    arm_radius_m: 0.48  # Hub-to-rotor distance; Tarot 960 class, PX4 airframe t960_tilt30.
+    azimuth0_deg: 30.0  # Azimuth of rotor 0 from body +x, counter-clockwise seen from above; rotors are evenly spaced (60 deg), so the rod along +x passes between rotors 0 and 5 (hexa-x layout).
+    tilt_deg: 30.0  # Tilt of each thrust axis about its own arm; the sign alternates rotor to rotor (paper Sec. III-A: 30 deg, alternating). 0 makes the vehicle under-actuated (B singular).
+    rotor_height_m: 0.055  # Rotor plane above the airframe centre of mass (DESIGN.md, PX4 t960 model).
+    rotor_radius_m: 0.19  # Propeller radius (15 in props, ~0.19 m).
+    k_f: 4.3966e-05  # Thrust coefficient [N s^2]: thrust = k_f w^2 (PX4 t960 gazebo).
+    k_m: 0.021  # Drag-torque coefficient [m]: |drag torque| = k_m * thrust (PX4 t960).
+    omega_max_rad_s: 900.0  # Rotor speed limit (PX4 t960 gazebo).
+    omega_min_rad_s: 0.0  # Lowest commanded rotor speed (0: motors may stop; set idle here).
+    motor_tau_s: 0.02  # First-order rotor-speed time constant; PX4 gazebo motor model uses 12.5 ms up, 25 ms down, we take one value between them.
+    first_spin: 1  # Spin of rotor 0 along its thrust axis: +1 counter-clockwise seen from above.
+  manipulator:
+    rod_base_x_m: 0.16  # Rod base (F/T sensing plane) ahead of the airframe CoM.
+    rod_length_m: 0.55  # Carbon rod length, base to GelSight mount.
+    rod_diameter_m: 0.02  # Carbon tube outer diameter (20 mm).
+    rod_mass_kg: 0.065  # 20 mm carbon tube, about 0.12 kg/m, with end fittings.
+    ft_mass_kg: 0.255  # ATI Gamma F/T sensor (paper Table I).
+    ft_box_m: [0.033, 0.075, 0.075]  # F/T sensor 75 x 75 x 33 mm, 33 mm along the rod (Table I).
+    gelsight_mass_kg: 0.06  # GelSight sensor (paper Table I).
+    gelsight_box_m: [0.045, 0.065, 0.045]  # GelSight housing 65 x 45 x 45 mm (Table I).
+    pad_radius_m: 0.03  # Radius of curvature of the dome gel pad (GelSight dome, ~30 mm).
+    pad_protrusion_m: 0.004  # How far the dome apex stands out of the housing front face.
+    pad_solref: [0.01, 1.0]  # MuJoCo solref (time constant s, damping ratio) of the gel pad contact; the GelSight issue calibrates penetration against force for these.
+    pad_solimp: [0.9, 0.95, 0.001, 0.5, 2.0]  # MuJoCo solimp of the gel pad contact.
+    pad_friction: 1.0  # Gel-on-wall sliding friction coefficient.
+  leg_length_m: 0.25  # Landing-gear height below the airframe CoM.
+world:
+  physics_hz: 1000  # Physics rate; the base tick of the clock.
+  gravity_m_s2: 9.81
+  wall:
+    enabled: true
+    distance_m: 2.0  # Distance of the wall face from the world origin along +x.
+    tilt_deg: 0.0  # Lean of the wall about world y (positive: top leans away).
+    yaw_deg: 0.0  # Rotation of the wall about world z.
+    width_m: 6.0
+    height_m: 4.0
+    thickness_m: 0.1
+    friction: 0.8  # Sliding friction of the wall surface.
+  integrator: implicitfast  # MuJoCo integrator name.
+mocap:
+  rate_hz: 200  # Pose rate (OptiTrack Prime: 100-240 Hz).
+  latency_s: 0.004  # Capture-to-controller latency (a few ms).
+  pos_noise_m: 0.0002  # Position noise std (sub-mm).
+  att_noise_deg: 0.05  # Attitude noise std per axis.
+imu:
+  gyro_noise_rad_s: 0.002  # Gyro noise std per sample (0.01 dps/sqrt(Hz) at 250 Hz).
+  accel_noise_m_s2: 0.03  # Accelerometer noise std per sample (300 ug/sqrt(Hz) at 250 Hz).
+estimator:
+  accel_process_noise_m_s2: 0.5  # Unmodelled acceleration std for the position/velocity filter.
+  attitude_gain: 0.2  # Complementary-filter gain pulling the gyro attitude to mocap.
+control:
+  rate_hz: 250  # Controller rate: 250 Hz keeps a 10x margin over the 20 ms motor lag and the closed-loop bandwidth, and leaves the budget for perception in later issues.
+  pos_omega_rad_s: 3.0  # Position loop natural frequency.
+  pos_zeta: 0.95  # Position loop damping ratio.
+  pos_ki_s: 0.3  # Integral rate relative to the P term (K_i = ki_s * K_p) [1/s].
+  pos_int_limit_m_s2: 1.0  # Bound on the integral term's acceleration (anti-windup).
+  acc_limit_xy_m_s2: 2.5  # Bound on the horizontal feedback acceleration: the vehicle level at hover can make about 12.4 N (2.8 m/s^2) sideways within its thrust bounds.
+  acc_limit_z_m_s2: 5.0  # Bound on the vertical feedback acceleration.
+  int_zone_m: 0.1  # The position integrator runs only while |e_p| is below this (integrator separation: large steps are handled by P-D, the integral trims small offsets).
+  att_omega_rad_s: 18.0  # Attitude loop natural frequency.
+  att_zeta: 0.9  # Attitude loop damping ratio.
+  att_ki_s: 0.5  # Attitude integral rate relative to K_R [1/s].
+  att_int_limit_rad_s2: 2.0  # Bound on the attitude integral's angular acceleration.
+trajectory:
+  v_max_m_s: 1.0
+  a_max_m_s2: 1.5
+  yaw_rate_max_rad_s: 0.8
+  takeoff_altitude_m: 1.5
+sim:
+  duration_s: 20.0
+  seed: 0
+  record_hz: 250  # Recorder rate (a divisor of the physics rate).
+  crash_tilt_deg: 75.0  # Tilt beyond which a run counts as crashed.
+  crash_pos_err_m: 3.0  # Tracking error that counts as a crash.

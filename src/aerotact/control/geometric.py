@@ -1,0 +1,110 @@
+"""Geometric motion controller for a fully-actuated multirotor.
+
+Position and attitude are tracked independently (the vehicle need not tilt to translate).
+For the linearized dynamics ``M v_dot = tau`` the controller returns ``tau_p = M v_dot_des``:
+
+    e_p = p - p_d,  e_v = v - v_d
+    a_des = a_d - K_p e_p - K_v e_v - K_i int(e_p)            (world, bounded)
+    V_dot_des = R^T a_des - Omega x V                          (body; R^T p_ddot = V_dot + Omega x V)
+    e_R = 1/2 vee(R_d^T R - R^T R_d),  e_W = Omega - R^T R_d Omega_d
+    Omega_dot_des = -K_R e_R - K_W e_W - K_RI int(e_R)        (Lee, Leok, McClamroch 2010)
+    tau_p = [m V_dot_des;  J Omega_dot_des]
+
+Gains follow from a natural frequency and damping ratio per loop (``K_p = w^2``,
+``K_v = 2 zeta w``), so they are independent of mass and inertia. The integrators are bounded
+and frozen while allocation saturates (anti-windup).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aerotact.config import MotionControlConfig
+from aerotact.control.dynamics import RigidBodyModel
+from aerotact.so3 import cross
+from aerotact.types import Setpoint, VehicleState
+
+__all__ = ["GeometricController"]
+
+
+def _vee_skew(A: np.ndarray) -> np.ndarray:
+    # vee(A - A^T) / 2 without forming the difference matrix.
+    return 0.5 * np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
+
+
+class GeometricController:
+    """Motion controller returning ``tau_p`` (body frame, about the CoM).
+
+    Parameters
+    ----------
+    model : RigidBodyModel
+    config : MotionControlConfig
+    """
+
+    def __init__(self, model: RigidBodyModel, config: MotionControlConfig):
+        self.model = model
+        self.config = config
+        c = config
+        self.dt = 1.0 / c.rate_hz
+        self.K_p = c.pos_omega_rad_s**2
+        self.K_v = 2.0 * c.pos_zeta * c.pos_omega_rad_s
+        self.K_i = c.pos_ki_s * self.K_p
+        self.K_R = c.att_omega_rad_s**2
+        self.K_W = 2.0 * c.att_zeta * c.att_omega_rad_s
+        self.K_RI = c.att_ki_s * self.K_R
+        self.int_p = np.zeros(3)
+        self.int_R = np.zeros(3)
+        self.e_p = np.zeros(3)
+        self.e_R = np.zeros(3)
+        self.a_des = np.zeros(3)
+
+    def reset(self) -> None:
+        self.int_p[:] = 0.0
+        self.int_R[:] = 0.0
+
+    def update(self, state: VehicleState, sp: Setpoint, integrate: bool = True) -> np.ndarray:
+        """Return ``tau_p`` (6,) [N, N m] for the linearized dynamics.
+
+        Parameters
+        ----------
+        state : VehicleState
+            Estimated state.
+        sp : Setpoint
+            Motion reference.
+        integrate : bool
+            False freezes the integrators (allocation saturated last tick).
+        """
+        c = self.config
+        m, J = self.model.m, self.model.J
+        R, Om = state.R, state.omega
+        e_p = state.p - sp.p
+        e_v = state.v - sp.v
+        if integrate and self.K_i > 0 and float(e_p @ e_p) < c.int_zone_m**2:
+            self.int_p += e_p * self.dt
+            lim = c.pos_int_limit_m_s2 / self.K_i
+            self.int_p = np.minimum(np.maximum(self.int_p, -lim), lim)
+        a_fb = -self.K_p * e_p - self.K_v * e_v - self.K_i * self.int_p
+        # Bound the feedback acceleration within what the thrust bounds allow (horizontal
+        # direction preserved, vertical separately).
+        n_xy = math.hypot(a_fb[0], a_fb[1])
+        if n_xy > c.acc_limit_xy_m_s2:
+            a_fb[:2] *= c.acc_limit_xy_m_s2 / n_xy
+        if abs(a_fb[2]) > c.acc_limit_z_m_s2:
+            a_fb[2] = math.copysign(c.acc_limit_z_m_s2, a_fb[2])
+        a_des = sp.a + a_fb
+        V_B = R.T @ state.v
+        V_dot_des = R.T @ a_des - cross(Om, V_B)
+
+        Rd = sp.R
+        e_R = _vee_skew(Rd.T @ R)
+        RtRd = R.T @ Rd
+        e_W = Om - RtRd @ sp.omega
+        if integrate and self.K_RI > 0:
+            self.int_R += e_R * self.dt
+            lim = c.att_int_limit_rad_s2 / self.K_RI
+            self.int_R = np.minimum(np.maximum(self.int_R, -lim), lim)
+        W_dot_des = -self.K_R * e_R - self.K_W * e_W - self.K_RI * self.int_R
+        self.e_p, self.e_R, self.a_des = e_p, e_R, a_des
+        return np.concatenate([m * V_dot_des, J @ W_dot_des])

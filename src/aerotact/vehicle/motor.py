@@ -1,0 +1,79 @@
+"""Motor model: first-order lag on rotor speed; thrust ``k_f w^2``; drag torque ``k_m T``.
+
+``dw/dt = (w_cmd - w) / tau``. Between two controller updates the command is constant, so the
+speed follows the exact exponential ``w_k = w_cmd + (w_0 - w_cmd) exp(-k dt / tau)``; we
+evaluate it for all physics substeps of one control period at once. The drag torque about each
+thrust axis, ``-k_m s_i T_i``, is applied by the world (its actuator gear), from the thrust.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aerotact.vehicle.params import VehicleModel
+
+__all__ = ["MotorModel"]
+
+
+class MotorModel:
+    """Rotor-speed dynamics of all rotors.
+
+    Parameters
+    ----------
+    model : VehicleModel
+    omega0 : (n,) array_like, optional
+        Initial rotor speeds [rad/s] (default: stopped).
+    """
+
+    def __init__(self, model: VehicleModel, omega0: np.ndarray | None = None):
+        rc = model.config.rotors
+        self.k_f = rc.k_f
+        self.tau_s = rc.motor_tau_s
+        self.omega_min = rc.omega_min_rad_s
+        self.omega_max = rc.omega_max_rad_s
+        n = model.n_rotors
+        self.omega = np.zeros(n) if omega0 is None else np.array(omega0, dtype=float)
+        if self.omega.shape != (n,):
+            raise ValueError(f"omega0 must have shape ({n},), got {self.omega.shape}")
+        self.omega_cmd = self.omega.copy()
+        self._decay_cache: dict[tuple[int, float], np.ndarray] = {}
+
+    def command_thrusts(self, thrusts: np.ndarray) -> None:
+        """Set the speed command from desired thrusts [N] (``w_cmd = sqrt(T / k_f)``).
+
+        Raises ValueError for non-finite thrusts or thrusts outside the speed limits: the
+        allocator is responsible for bounds, the motor does not silently clip them.
+        """
+        T = np.asarray(thrusts, dtype=float)
+        if T.shape != self.omega.shape or not np.all(np.isfinite(T)):
+            raise ValueError(f"thrusts must be a finite array of shape {self.omega.shape}, got {T}")
+        w = np.sqrt(np.maximum(T, 0.0) / self.k_f)
+        tol = 1e-6 * self.omega_max
+        w_lo, w_hi = float(w.min()), float(w.max())
+        if T.min() < -1e-9 or w_lo < self.omega_min - tol or w_hi > self.omega_max + tol:
+            raise ValueError(
+                f"thrusts {np.round(T, 4).tolist()} N need rotor speeds outside "
+                f"[{self.omega_min}, {self.omega_max}] rad/s"
+            )
+        if w_lo < self.omega_min or w_hi > self.omega_max:
+            w = np.minimum(np.maximum(w, self.omega_min), self.omega_max)
+        self.omega_cmd = w
+
+    def advance(self, n_steps: int, dt: float) -> np.ndarray:
+        """Advance ``n_steps`` physics steps of ``dt`` seconds; return the thrust applied during
+        each step, shape (n_steps, n) [N] (speed at the start of each step)."""
+        key = (n_steps, dt)
+        decay = self._decay_cache.get(key)
+        if decay is None:
+            # exp(-k dt / tau) for k = 0 .. n_steps (the last row is the state after the period)
+            decay = np.exp(-np.arange(n_steps + 1)[:, None] * dt / self.tau_s)
+            self._decay_cache[key] = decay
+        w = self.omega_cmd + (self.omega - self.omega_cmd) * decay
+        self.omega = w[-1].copy()
+        ws = w[:-1]
+        return self.k_f * ws * ws
+
+    @property
+    def thrusts(self) -> np.ndarray:
+        """Present thrust of each rotor [N]."""
+        return self.k_f * self.omega * self.omega

@@ -1,0 +1,201 @@
+"""MJCF builder: vehicle, manipulator, floor and wall from the typed configs.
+
+The vehicle's MuJoCo body frame is the body frame B of ``VehicleModel``: its origin is the
+combined centre of mass, so MuJoCo's free-joint position is the CoM position. Each part carries
+an explicit ``<inertial>``; geoms are for collision and looks only (``inertiafromgeom=false``).
+The rod and GelSight are a child body welded at the F/T sensing point, so MuJoCo's force and
+torque sensors at the ``ft`` site read the wrench the vehicle exerts on the rod assembly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aerotact.config import VehicleConfig, WallConfig, WorldConfig
+from aerotact.so3 import R_to_quat, rpy_to_R
+from aerotact.vehicle.params import VehicleModel
+
+__all__ = ["build_mjcf", "wall_rotation", "WALL_PIVOT_HEIGHT_M"]
+
+# Height of the point on the wall face that stays at ``distance_m`` when the wall tilts or
+# yaws: the usual flight altitude, so tilt changes the angle of contact, not the reach.
+WALL_PIVOT_HEIGHT_M = 1.5
+
+# Rotation of the wall frame W (x horizontal, y up the face, z into the wall) before tilt/yaw.
+_R0_WALL = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def _v(x: np.ndarray | tuple) -> str:
+    return " ".join(f"{float(c):.9g}" for c in x)
+
+
+def _q(R: np.ndarray) -> str:
+    return _v(R_to_quat(R))
+
+
+def wall_rotation(wall: WallConfig) -> np.ndarray:
+    """``R_world_W`` of the wall frame: z into the wall, y up along the face."""
+    return rpy_to_R(0.0, math.radians(wall.tilt_deg), math.radians(wall.yaw_deg)) @ _R0_WALL
+
+
+def _zaxis_quat(axis: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose z column is ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(ref, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def build_mjcf(
+    world: WorldConfig | None = None,
+    vehicle: VehicleConfig | None = None,
+    spawn_pos: tuple[float, float, float] = (0.0, 0.0, 1.5),
+) -> str:
+    """Return the MJCF XML of the scene.
+
+    Parameters
+    ----------
+    world, vehicle : configs (defaults when None)
+    spawn_pos : (3,) tuple
+        Initial CoM position in the world [m] (the free joint's reference position).
+    """
+    world = world or WorldConfig()
+    vm = VehicleModel.from_config(vehicle)
+    vc = vm.config
+    mc = vc.manipulator
+    rc = vc.rotors
+    dt = 1.0 / world.physics_hz
+    parts = {p.name: p for p in vm.parts}
+    air, ft, rod, gs = parts["airframe"], parts["ft_sensor"], parts["rod"], parts["gelsight"]
+    RE = _q(vm.R_B_E)
+
+    lines: list[str] = []
+    add = lines.append
+    add('<mujoco model="aerotact">')
+    add('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
+    add(
+        f'  <option timestep="{dt:.9g}" gravity="0 0 {-world.gravity_m_s2:.9g}" '
+        f'integrator="{world.integrator}"/>'
+    )
+    add('  <visual><global offwidth="1280" offheight="960"/></visual>')
+    add("  <default>")
+    add('    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>')
+    add('    <default class="vehicle"><geom contype="2" conaffinity="1" group="2"/></default>')
+    add("  </default>")
+    add("  <worldbody>")
+    add('    <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true"/>')
+    add(
+        '    <geom name="floor" type="plane" size="20 20 0.1" rgba="0.82 0.82 0.80 1" '
+        'contype="1" conaffinity="1"/>'
+    )
+    wall = world.wall
+    if wall.enabled:
+        R_w = wall_rotation(wall)
+        pivot = np.array([wall.distance_m, 0.0, WALL_PIVOT_HEIGHT_M])
+        center = pivot + R_w[:, 2] * (wall.thickness_m / 2)
+        add(
+            f'    <body name="wall" pos="{_v(center)}" quat="{_q(R_w)}">'
+            f'<geom name="wall" type="box" size="{wall.width_m / 2:.9g} {wall.height_m / 2:.9g} '
+            f'{wall.thickness_m / 2:.9g}" friction="{wall.friction:.6g} 0.005 0.0001" '
+            'rgba="0.75 0.72 0.66 1" contype="1" conaffinity="1"/>'
+            f'<site name="wall_face" pos="0 0 {-wall.thickness_m / 2:.9g}"/></body>'
+        )
+
+    add(f'    <body name="vehicle" pos="{_v(spawn_pos)}">')
+    add('      <freejoint name="root"/>')
+    add(
+        f'      <inertial pos="{_v(air.center_m)}" mass="{air.mass_kg:.9g}" '
+        f'diaginertia="{_v(air.inertia_kgm2)}"/>'
+    )
+    add('      <site name="imu" pos="0 0 0" size="0.01"/>')
+    hub = air.center_m + np.array([0.0, 0.0, rc.rotor_height_m / 2])
+    add(
+        f'      <geom name="hub" class="vehicle" type="box" pos="{_v(hub)}" '
+        'size="0.15 0.15 0.04" rgba="0.15 0.15 0.17 1"/>'
+    )
+    # Landing gear: four legs ending in feet at leg_length below the airframe CoM.
+    for k, ang in enumerate((45.0, 135.0, 225.0, 315.0)):
+        a = math.radians(ang)
+        top = air.center_m + np.array([0.12 * math.cos(a), 0.12 * math.sin(a), 0.0])
+        foot = air.center_m + np.array([0.22 * math.cos(a), 0.22 * math.sin(a), -vc.leg_length_m])
+        add(
+            f'      <geom name="leg{k}" class="vehicle" type="capsule" size="0.008" '
+            f'fromto="{_v(top)} {_v(foot)}" rgba="0.2 0.2 0.2 1"/>'
+        )
+    for i in range(vm.n_rotors):
+        p = vm.rotor_pos_m[i]
+        R_i = _zaxis_quat(vm.rotor_axes[i])
+        arm_root = air.center_m + 0.1 * (p - air.center_m) / np.linalg.norm(p[:2] - air.center_m[:2])
+        arm_root[2] = air.center_m[2] + rc.rotor_height_m / 2
+        add(
+            f'      <geom name="arm{i}" class="visual" type="capsule" size="0.012" '
+            f'fromto="{_v(arm_root)} {_v(p)}" rgba="0.1 0.1 0.1 1"/>'
+        )
+        color = "0.85 0.25 0.2 0.35" if vm.spins[i] > 0 else "0.2 0.4 0.85 0.35"
+        add(
+            f'      <site name="rotor{i}" pos="{_v(p)}" quat="{_q(R_i)}" type="cylinder" '
+            f'size="{rc.rotor_radius_m:.9g} 0.004" rgba="{color}"/>'
+        )
+    add(f'      <body name="ft_sensor" pos="{_v(ft.center_m)}">')
+    add(
+        f'        <inertial pos="0 0 0" mass="{ft.mass_kg:.9g}" diaginertia="{_v(ft.inertia_kgm2)}"/>'
+    )
+    add(
+        f'        <geom name="ft_housing" class="vehicle" type="box" size="{_v(ft.box_m / 2)}" '
+        'rgba="0.6 0.6 0.62 1"/>'
+    )
+    add("      </body>")
+    add(f'      <body name="rod" pos="{_v(vm.ft_pos_m)}">')
+    add(f'        <site name="ft" pos="0 0 0" quat="{RE}" size="0.012"/>')
+    rod_c = rod.center_m - vm.ft_pos_m
+    add(
+        f'        <inertial pos="{_v(rod_c)}" mass="{rod.mass_kg:.9g}" '
+        f'diaginertia="{_v(rod.inertia_kgm2)}"/>'
+    )
+    add(
+        f'        <geom name="rod" class="vehicle" type="capsule" size="{mc.rod_diameter_m / 2:.9g}" '
+        f'fromto="0 0 0 {mc.rod_length_m:.9g} 0 0" rgba="0.1 0.1 0.1 1"/>'
+    )
+    gs_c = gs.center_m - vm.ft_pos_m
+    add(f'        <body name="gelsight" pos="{_v(gs_c)}">')
+    add(
+        f'          <inertial pos="0 0 0" mass="{gs.mass_kg:.9g}" '
+        f'diaginertia="{_v(gs.inertia_kgm2)}"/>'
+    )
+    add(
+        f'          <geom name="gelsight_housing" class="vehicle" type="box" '
+        f'size="{_v(gs.box_m / 2)}" rgba="0.25 0.25 0.3 1"/>'
+    )
+    pad_c = vm.pad_center_m - gs.center_m
+    tip = vm.tip_pos_m - gs.center_m
+    sr = mc.pad_solref
+    si = mc.pad_solimp
+    add(
+        f'          <geom name="pad" type="sphere" size="{mc.pad_radius_m:.9g}" pos="{_v(pad_c)}" '
+        f'contype="2" conaffinity="1" condim="4" friction="{mc.pad_friction:.6g} 0.005 0.0001" '
+        f'solref="{sr[0]:.9g} {sr[1]:.9g}" solimp="{_v(si)}" rgba="0.85 0.85 0.9 0.9"/>'
+    )
+    add(f'          <site name="tip" pos="{_v(tip)}" quat="{RE}" size="0.004"/>')
+    add("        </body>")
+    add("      </body>")
+    add("    </body>")
+    add("  </worldbody>")
+    add("  <actuator>")
+    for i in range(vm.n_rotors):
+        # Thrust along the site's z (the tilted axis) and drag torque -k_m s_i T about it.
+        add(
+            f'    <general name="rotor{i}" site="rotor{i}" '
+            f'gear="0 0 1 0 0 {-rc.k_m * vm.spins[i]:.9g}" ctrllimited="false"/>'
+        )
+    add("  </actuator>")
+    add("  <sensor>")
+    add('    <force name="ft_force" site="ft"/>')
+    add('    <torque name="ft_torque" site="ft"/>')
+    add('    <gyro name="gyro" site="imu"/>')
+    add('    <accelerometer name="accel" site="imu"/>')
+    add("  </sensor>")
+    add("</mujoco>")
+    return "\n".join(lines)

@@ -1,0 +1,190 @@
+"""``World``: MuJoCo model and data behind named accessors.
+
+No other package indexes ``mjModel``/``mjData``. Rotor thrusts are MuJoCo actuator controls
+(site transmissions along each tilted axis, with the drag torque in the gear), so one
+``step`` applies them in C at the physics rate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from aerotact.config import VehicleConfig, WorldConfig
+from aerotact.so3 import R_to_quat, quat_to_R
+from aerotact.types import BaseWrench, ImuSample, TipContact, VehicleState
+from aerotact.vehicle.params import VehicleModel
+from aerotact.world.mjcf import build_mjcf, wall_rotation
+
+__all__ = ["World"]
+
+
+class World:
+    """The simulated scene.
+
+    Parameters
+    ----------
+    world : WorldConfig, optional
+    vehicle : VehicleConfig, optional
+    spawn_pos : (3,) tuple
+        Initial CoM position [m].
+    spawn_R : (3, 3) ndarray, optional
+        Initial attitude ``R_W_B`` (identity when None).
+    """
+
+    def __init__(
+        self,
+        world: WorldConfig | None = None,
+        vehicle: VehicleConfig | None = None,
+        spawn_pos: tuple[float, float, float] = (0.0, 0.0, 1.5),
+        spawn_R: np.ndarray | None = None,
+    ):
+        self.config = world or WorldConfig()
+        self.vehicle = VehicleModel.from_config(vehicle)
+        sp = np.asarray(spawn_pos, dtype=float)
+        if sp.shape != (3,) or not np.all(np.isfinite(sp)):
+            raise ValueError(f"spawn_pos must be a finite 3-vector, got {spawn_pos!r}")
+        self.xml = build_mjcf(self.config, self.vehicle.config, tuple(sp))
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt = float(m.opt.timestep)
+        self._body = m.body("vehicle").id
+        self._pad = m.geom("pad").id
+        self._geom_names = [m.geom(i).name for i in range(m.ngeom)]
+        self._ft_force_adr = m.sensor("ft_force").adr[0]
+        self._ft_torque_adr = m.sensor("ft_torque").adr[0]
+        self._gyro_adr = m.sensor("gyro").adr[0]
+        self._accel_adr = m.sensor("accel").adr[0]
+        self._ft_site = m.site("ft").id
+        self._tip_site = m.site("tip").id
+        self._R_B_E = self.vehicle.R_B_E
+        self._cf = np.zeros(6)
+        if spawn_R is not None:
+            self.set_state(sp, np.asarray(spawn_R, dtype=float))
+        mujoco.mj_forward(m, self.data)
+
+    # ------------------------------------------------------------------ stepping
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return float(self.data.time)
+
+    def set_thrusts(self, thrusts: np.ndarray) -> None:
+        """Rotor thrusts [N] applied from the next step on (drag torque follows from the gear)."""
+        self.data.ctrl[:] = thrusts
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` ticks."""
+        mujoco.mj_step(self.model, self.data, n)
+
+    def set_disturbance(self, force_W: np.ndarray, torque_W: np.ndarray | None = None) -> None:
+        """External force [N] (and torque [N m]) on the vehicle CoM, world frame, held until
+        changed (e.g. wind)."""
+        self.data.xfrc_applied[self._body, :3] = force_W
+        self.data.xfrc_applied[self._body, 3:] = 0.0 if torque_W is None else torque_W
+
+    def set_state(
+        self,
+        p: np.ndarray,
+        R: np.ndarray,
+        v: np.ndarray | None = None,
+        omega: np.ndarray | None = None,
+    ) -> None:
+        """Place the vehicle: CoM position [m], ``R_W_B``, world velocity [m/s], body rates."""
+        d = self.data
+        d.qpos[0:3] = p
+        d.qpos[3:7] = R_to_quat(np.asarray(R))
+        d.qvel[0:3] = 0.0 if v is None else v
+        d.qvel[3:6] = 0.0 if omega is None else omega
+        mujoco.mj_forward(self.model, d)
+
+    # ------------------------------------------------------------------ accessors
+
+    def vehicle_state(self) -> VehicleState:
+        """True state: CoM position and velocity in W, ``R_W_B``, body rates in B."""
+        d = self.data
+        # Free joint: qvel[0:3] is the world-frame linear velocity of the body origin (the CoM),
+        # qvel[3:6] the angular velocity in the body frame.
+        return VehicleState(
+            t=float(d.time),
+            p=d.qpos[0:3].copy(),
+            R=quat_to_R(d.qpos[3:7]),
+            v=d.qvel[0:3].copy(),
+            omega=d.qvel[3:6].copy(),
+        )
+
+    def imu(self) -> ImuSample:
+        """Ideal gyro [rad/s] and accelerometer (specific force) [m/s^2] at the CoM, in B."""
+        s = self.data.sensordata
+        g, a = self._gyro_adr, self._accel_adr
+        return ImuSample(float(self.data.time), s[g : g + 3].copy(), s[a : a + 3].copy())
+
+    def base_wrench(self) -> BaseWrench:
+        """True wrench at the F/T point, in the F/T frame (= E axes): what the vehicle exerts on
+        the rod assembly (MuJoCo's force/torque sensor convention, checked in the tests). It
+        includes the rod and GelSight weight and inertia as well as any tip contact.
+        """
+        s = self.data.sensordata
+        f, t = self._ft_force_adr, self._ft_torque_adr
+        return BaseWrench(float(self.data.time), s[f : f + 3].copy(), s[t : t + 3].copy())
+
+    def tip_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pad apex position in W [m] and ``R_W_E``."""
+        d = self.data
+        return d.site_xpos[self._tip_site].copy(), d.site_xmat[self._tip_site].reshape(3, 3).copy()
+
+    def tip_contact(self) -> TipContact | None:
+        """The pad's contact with the environment, or None when it touches nothing.
+
+        With several contact points (e.g. the wall and the floor) the one with the largest
+        normal force is returned.
+        """
+        d, m = self.data, self.model
+        best = None
+        best_fn = -1.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if self._pad not in (g1, g2):
+                continue
+            mujoco.mj_contactForce(m, d, i, self._cf)
+            fn = float(self._cf[0])
+            if fn <= best_fn:
+                continue
+            frame = c.frame.reshape(3, 3)
+            # Contact force acts on geom2 along +normal (frame row 0 points from geom1 to geom2).
+            f_on_g2 = frame.T @ self._cf[:3]
+            pad_is_g2 = g2 == self._pad
+            f_pad = f_on_g2 if pad_is_g2 else -f_on_g2
+            normal = frame[0] if pad_is_g2 else -frame[0]
+            other = self._geom_names[g1 if pad_is_g2 else g2]
+            best_fn = fn
+            best = (other, c.pos.copy(), normal.copy(), -float(c.dist), f_pad)
+        if best is None:
+            return None
+        other, pos, normal, pen, f_pad = best
+        R_W_E = d.site_xmat[self._tip_site].reshape(3, 3)
+        return TipContact(float(d.time), other, pos, normal, pen, R_W_E.T @ f_pad)
+
+    def wall_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """A point on the wall face at the pivot height and ``R_world_W`` (z into the wall)."""
+        wall = self.config.wall
+        from aerotact.world.mjcf import WALL_PIVOT_HEIGHT_M
+
+        return np.array([wall.distance_m, 0.0, WALL_PIVOT_HEIGHT_M]), wall_rotation(wall)
+
+    def tilt_deg(self) -> float:
+        """Angle between body z and world z [deg]."""
+        R = quat_to_R(self.data.qpos[3:7])
+        return math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
+
+    def subtree_com(self) -> np.ndarray:
+        """MuJoCo's centre of mass of the whole vehicle in W [m] (a consistency check)."""
+        return self.data.subtree_com[self._body].copy()
+
+    def subtree_mass(self) -> float:
+        return float(self.model.body_subtreemass[self._body])

@@ -1,0 +1,59 @@
+"""Smoke runs of every CLI verb, through the installed console script's entry point."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from aerotact.cli import app
+
+runner = CliRunner()
+
+
+def _json(result):
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly"])
+def test_help(verb):
+    r = runner.invoke(app, [verb, "--help"])
+    assert r.exit_code == 0 and "Usage" in r.output
+
+
+def test_vehicle_json():
+    d = _json(runner.invoke(app, ["vehicle", "--json"]))
+    for k in ("mass_kg", "inertia_kgm2", "allocation_matrix", "rank", "condition_number",
+              "hover_thrust_n", "max_force_n", "max_moment_nm"):
+        assert k in d
+    assert d["rank"] == 6 and len(d["allocation_matrix"]) == 6 and len(d["hover_thrust_n"]) == 6
+    assert len(d["inertia_kgm2"]) == 3 and len(d["max_force_n"]) == 3
+
+
+def test_scenarios_json():
+    d = _json(runner.invoke(app, ["scenarios", "--json"]))
+    assert {"hover", "waypoints"} <= set(d["scenarios"])
+
+
+def test_fly_json_and_outputs(tmp_path):
+    out = tmp_path / "run"
+    d = _json(runner.invoke(app, ["fly", "hover", "--duration", "3", "--seed", "1", "--json", "--out", str(out)]))
+    assert set(d) >= {"scenario", "duration_s", "pos_rmse_m", "att_rmse_deg", "max_pos_err_m",
+                      "real_time_factor", "saturated_fraction", "crashed"}
+    assert d["scenario"] == "hover" and d["duration_s"] == 3.0 and d["crashed"] is False
+    for f in ("timeseries.npz", "tracking.png", "metrics.json", "config.yaml"):
+        assert (out / f).is_file()
+
+
+def test_bad_inputs_exit_2_with_message(tmp_path):
+    r = runner.invoke(app, ["fly", "nosuch"])
+    assert r.exit_code == 2 and "unknown scenario 'nosuch'" in r.output
+    r = runner.invoke(app, ["fly", "hover", "--duration", "-3"])
+    assert r.exit_code == 2 and "--duration" in r.output
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicle:\n  airframe_mass_kg: -2\n")
+    r = runner.invoke(app, ["vehicle", "--config", str(bad)])
+    assert r.exit_code == 2 and "airframe_mass_kg" in r.output
+    bad.write_text("control:\n  rate_hz: 300\n")
+    r = runner.invoke(app, ["fly", "hover", "--config", str(bad)])
+    assert r.exit_code == 2 and "300 Hz does not divide" in r.output
