@@ -65,8 +65,8 @@ class StateEstimator:
         self._F = np.array([[1.0, dt], [0.0, 1.0]])
         self._Q = self._q * np.array([[dt2 * dt2 / 4, dt2 * dt / 2], [dt2 * dt / 2, dt2]])
         self._n_corr = 0
-        self._hist: collections.deque[tuple[float, np.ndarray, np.ndarray]] = collections.deque(
-            maxlen=64
+        self._hist: collections.deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = (
+            collections.deque(maxlen=64)
         )
 
     def predict(self, imu: ImuSample) -> None:
@@ -80,7 +80,7 @@ class StateEstimator:
         self.t = imu.t
         F = self._F
         self.P = F @ self.P @ F.T + self._Q
-        self._hist.append((imu.t, self.p, self.R))
+        self._hist.append((imu.t, self.p, self.v, self.R))
 
     def correct(self, z: MocapSample) -> None:
         """Fuse a (late) mocap pose."""
@@ -102,10 +102,15 @@ class StateEstimator:
             self.R = U @ Vt
 
     def _state_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        for tk, pk, Rk in reversed(self._hist):
+        """Position and attitude estimated for time ``t``: the buffered state at the last tick
+        before it, moved on with its velocity to ``t`` (captures fall between ticks)."""
+        for tk, pk, vk, Rk in reversed(self._hist):
             if tk <= t + 1e-9:
-                return pk, Rk
-        return (self._hist[0][1], self._hist[0][2]) if self._hist else (self.p, self.R)
+                return pk + vk * (t - tk), Rk
+        if self._hist:
+            tk, pk, vk, Rk = self._hist[0]
+            return pk + vk * (t - tk), Rk
+        return self.p, self.R
 
     def state(self) -> VehicleState:
         return VehicleState(self.t, self.p.copy(), self.R.copy(), self.v.copy(), self.omega.copy())
