@@ -15,7 +15,7 @@ def _json(result):
     return json.loads(result.stdout)
 
 
-@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly"])
+@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene"])
 def test_help(verb):
     r = runner.invoke(app, [verb, "--help"])
     assert r.exit_code == 0 and "Usage" in r.output
@@ -57,3 +57,15 @@ def test_bad_inputs_exit_2_with_message(tmp_path):
     bad.write_text("control:\n  rate_hz: 300\n")
     r = runner.invoke(app, ["fly", "hover", "--config", str(bad)])
     assert r.exit_code == 2 and "300 Hz does not divide" in r.output
+
+
+def test_scene_png(tmp_path):
+    out = tmp_path / "scene.png"
+    r = runner.invoke(app, ["scene", "--out", str(out)])
+    if r.exit_code == 2 and "OpenGL" in r.output:
+        pytest.skip("no OpenGL context on this machine (MUJOCO_GL=egl/osmesa unavailable)")
+    assert r.exit_code == 0, r.output
+    import matplotlib.image
+
+    img = matplotlib.image.imread(out)
+    assert img.shape[:2] == (640, 960) and img.std() > 0.05

@@ -170,6 +170,35 @@ def fly(
             typer.echo(f"  {k}: {m[k]:.4g}")
 
 
+@app.command()
+def scene(
+    out: Path = typer.Option(Path("scene.png"), "--out", help="PNG file to write."),
+    wall_distance: Optional[float] = typer.Option(
+        None, "--wall-distance", help="Distance of the wall from the vehicle's start [m]."
+    ),
+    config: Optional[Path] = ConfigOpt,
+) -> None:
+    """Render the scene (vehicle hovering before the wall) to a PNG, offscreen."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from aerotact.config import ConfigError
+    from aerotact.world import World
+
+    try:
+        cfg = _load(config)
+        if wall_distance is not None:
+            cfg = cfg.with_updates(world={"wall": {"distance_m": wall_distance}})
+        img = World(cfg.world, cfg.vehicle).render()
+    except (ConfigError, ValueError, RuntimeError) as exc:
+        _fail(exc)
+    import matplotlib.image
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    matplotlib.image.imsave(out, img)
+    typer.echo(f"wrote {out}", err=True)
+
+
 def main() -> None:
     app()
 

@@ -80,7 +80,7 @@ def build_mjcf(
         f'  <option timestep="{dt:.9g}" gravity="0 0 {-world.gravity_m_s2:.9g}" '
         f'integrator="{world.integrator}"/>'
     )
-    add('  <visual><global offwidth="1280" offheight="960"/></visual>')
+    add('  <visual><global offwidth="1280" offheight="960"/><headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6"/></visual>')
     add("  <default>")
     add('    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>')
     add('    <default class="vehicle"><geom contype="2" conaffinity="1" group="2"/></default>')
@@ -88,7 +88,7 @@ def build_mjcf(
     add("  <worldbody>")
     add('    <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true"/>')
     add(
-        '    <geom name="floor" type="plane" size="20 20 0.1" rgba="0.82 0.82 0.80 1" '
+        '    <geom name="floor" type="plane" size="20 20 0.1" rgba="0.55 0.57 0.6 1" '
         'contype="1" conaffinity="1"/>'
     )
     wall = world.wall

@@ -182,6 +182,37 @@ class World:
         R = quat_to_R(self.data.qpos[3:7])
         return math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
 
+    def render(
+        self,
+        width: int = 960,
+        height: int = 640,
+        distance_m: float = 2.6,
+        azimuth_deg: float = 60.0,
+        elevation_deg: float = -14.0,
+    ) -> np.ndarray:
+        """Offscreen picture of the scene, looking at the vehicle, uint8 (height, width, 3) RGB.
+
+        Needs an OpenGL context: set ``MUJOCO_GL=egl`` (or ``osmesa``) on a machine without a
+        display. Raises RuntimeError naming that setting when no context can be made.
+        """
+        try:
+            renderer = mujoco.Renderer(self.model, height, width)
+        except Exception as exc:  # the GL back-ends raise a variety of types
+            raise RuntimeError(
+                f"cannot create an OpenGL context for offscreen rendering ({exc}); on a machine "
+                "without a display set MUJOCO_GL=egl or MUJOCO_GL=osmesa"
+            ) from None
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = self.data.xpos[self._body] + np.array([0.3, 0.0, 0.0])
+        cam.distance = distance_m
+        cam.azimuth = azimuth_deg
+        cam.elevation = elevation_deg
+        try:
+            renderer.update_scene(self.data, camera=cam)
+            return renderer.render().copy()
+        finally:
+            renderer.close()
+
     def subtree_com(self) -> np.ndarray:
         """MuJoCo's centre of mass of the whole vehicle in W [m] (a consistency check)."""
         return self.data.subtree_com[self._body].copy()
