@@ -179,9 +179,6 @@ def scene(
     config: Optional[Path] = ConfigOpt,
 ) -> None:
     """Render the scene (vehicle hovering before the wall) to a PNG, offscreen."""
-    import os
-
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from aerotact.config import ConfigError
     from aerotact.world import World
 

@@ -8,15 +8,21 @@ No other package indexes ``mjModel``/``mjData``. Rotor thrusts are MuJoCo actuat
 from __future__ import annotations
 
 import math
+import os
 
-import mujoco
-import numpy as np
+# Headless machines have no display for MuJoCo's default GLFW context; offscreen rendering
+# then needs EGL. MuJoCo reads this when it is first imported, so it is set here, once.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
 
-from aerotact.config import VehicleConfig, WorldConfig
-from aerotact.so3 import R_to_quat, quat_to_R
-from aerotact.types import BaseWrench, ImuSample, TipContact, VehicleState
-from aerotact.vehicle.params import VehicleModel
-from aerotact.world.mjcf import build_mjcf, wall_rotation
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from aerotact.config import VehicleConfig, WorldConfig  # noqa: E402
+from aerotact.so3 import R_to_quat, quat_to_R  # noqa: E402
+from aerotact.types import BaseWrench, ImuSample, TipContact, VehicleState  # noqa: E402
+from aerotact.vehicle.params import VehicleModel  # noqa: E402
+from aerotact.world.mjcf import build_mjcf, wall_rotation  # noqa: E402
 
 __all__ = ["World"]
 
