@@ -27,8 +27,8 @@ vehicle:
     gelsight_box_m: [0.045, 0.065, 0.045]  # GelSight housing 65 x 45 x 45 mm (Table I).
     pad_radius_m: 0.03  # Radius of curvature of the dome gel pad (GelSight dome, ~30 mm).
     pad_protrusion_m: 0.004  # How far the dome apex stands out of the housing front face.
-    pad_solref: [0.01, 1.0]  # MuJoCo solref (time constant s, damping ratio) of the gel pad contact; the GelSight issue calibrates penetration against force for these.
-    pad_solimp: [0.9, 0.95, 0.001, 0.5, 2.0]  # MuJoCo solimp of the gel pad contact.
+    pad_solref: [0.004, 1.0]  # MuJoCo solref (time constant s, damping ratio) of the gel pad contact, fitted with pad_solimp so the steady penetration follows the gel's F = k d^1.5 (0.16 mm at 1 N, 1 mm at 15 N) within 12 % (world/pad.py).
+    pad_solimp: [0.25, 0.99, 0.003, 0.5, 1.0]  # MuJoCo solimp of the gel pad contact: impedance rising from 0.25 to 0.99 over 3 mm makes the contact stiffen with depth like a Hertzian dome.
     pad_friction: 1.0  # Gel-on-wall sliding friction coefficient.
   leg_length_m: 0.25  # Landing-gear height below the airframe CoM.
 world:

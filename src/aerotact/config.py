@@ -169,12 +169,15 @@ class ManipulatorConfig(_Section):
         0.004, gt=0, description="How far the dome apex stands out of the housing front face."
     )
     pad_solref: tuple[float, float] = Field(
-        (0.01, 1.0),
-        description="MuJoCo solref (time constant s, damping ratio) of the gel pad contact; the "
-        "GelSight issue calibrates penetration against force for these.",
+        (0.004, 1.0),
+        description="MuJoCo solref (time constant s, damping ratio) of the gel pad contact, fitted "
+        "with pad_solimp so the steady penetration follows the gel's F = k d^1.5 "
+        "(0.16 mm at 1 N, 1 mm at 15 N) within 12 % (world/pad.py).",
     )
     pad_solimp: tuple[float, float, float, float, float] = Field(
-        (0.9, 0.95, 0.001, 0.5, 2.0), description="MuJoCo solimp of the gel pad contact."
+        (0.25, 0.99, 0.003, 0.5, 1.0),
+        description="MuJoCo solimp of the gel pad contact: impedance rising from 0.25 to 0.99 "
+        "over 3 mm makes the contact stiffen with depth like a Hertzian dome.",
     )
     pad_friction: float = Field(1.0, gt=0, description="Gel-on-wall sliding friction coefficient.")
 
