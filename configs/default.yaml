@@ -43,6 +43,14 @@ world:
     height_m: 4.0
     thickness_m: 0.1
     friction: 0.8  # Sliding friction of the wall surface.
+    base_texture: flat  # Texture of the bare wall between panels (painted: tactilely flat).
+    panels:  # Textured panels on the face.
+      - {texture: flat, center_m: [-1.0, 0.0], size_m: [0.3, 0.3]}
+      - {texture: wood_grain, center_m: [-0.6, 0.0], size_m: [0.3, 0.3]}
+      - {texture: marble_mosaic, center_m: [-0.2, 0.0], size_m: [0.3, 0.3]}
+      - {texture: quartz_stone, center_m: [0.2, 0.0], size_m: [0.3, 0.3]}
+      - {texture: diamond_vinyl, center_m: [0.6, 0.0], size_m: [0.3, 0.3]}
+      - {texture: foam_mat, center_m: [1.0, 0.0], size_m: [0.3, 0.3]}
   integrator: implicitfast  # MuJoCo integrator name.
 mocap:
   rate_hz: 200  # Pose rate (OptiTrack Prime: 100-240 Hz).

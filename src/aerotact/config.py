@@ -22,6 +22,7 @@ __all__ = [
     "RigidPart",
     "ManipulatorConfig",
     "VehicleConfig",
+    "PanelConfig",
     "WallConfig",
     "WorldConfig",
     "MocapConfig",
@@ -221,6 +222,40 @@ class VehicleConfig(_Section):
 # --------------------------------------------------------------------------- world
 
 
+class PanelConfig(_Section):
+    """A textured panel on the wall face, placed in wall-face coordinates (u along the wall's
+    horizontal x axis, v up its face, from the wall's pivot point at 1.5 m height)."""
+
+    texture: str = Field(description="Texture name (aerotact.types.TEXTURE_CLASSES, not 'none').")
+    center_m: tuple[float, float] = Field((0.0, 0.0), description="(u, v) of the panel centre.")
+    size_m: tuple[float, float] = Field((0.3, 0.3), description="Panel width and height.")
+
+    @field_validator("texture")
+    @classmethod
+    def _texture(cls, v: str) -> str:
+        from aerotact.types import TEXTURE_CLASSES
+
+        allowed = TEXTURE_CLASSES[1:]
+        if v not in allowed:
+            raise ValueError(f"texture={v!r} is not one of {allowed}")
+        return v
+
+    @field_validator("size_m")
+    @classmethod
+    def _size(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if min(v) <= 0:
+            raise ValueError(f"size_m={v} must be positive")
+        return v
+
+
+def _default_panels() -> tuple[PanelConfig, ...]:
+    # The paper's six samples side by side at flight height, 0.4 m apart (texture tour).
+    names = ("flat", "wood_grain", "marble_mosaic", "quartz_stone", "diamond_vinyl", "foam_mat")
+    return tuple(
+        PanelConfig(texture=n, center_m=(round(-1.0 + 0.4 * i, 6), 0.0)) for i, n in enumerate(names)
+    )
+
+
 class WallConfig(_Section):
     """A vertical wall ahead of the start position (world +x); its face points towards -x."""
 
@@ -236,6 +271,30 @@ class WallConfig(_Section):
     height_m: float = Field(4.0, gt=0)
     thickness_m: float = Field(0.1, gt=0)
     friction: float = Field(0.8, gt=0, description="Sliding friction of the wall surface.")
+    base_texture: str = Field(
+        "flat", description="Texture of the bare wall between panels (painted: tactilely flat)."
+    )
+    panels: tuple[PanelConfig, ...] = Field(
+        default_factory=_default_panels, description="Textured panels on the face."
+    )
+
+    @field_validator("base_texture")
+    @classmethod
+    def _base(cls, v: str) -> str:
+        return PanelConfig._texture(v)
+
+    @model_validator(mode="after")
+    def _panels_fit(self) -> WallConfig:
+        boxes = []
+        for i, p in enumerate(self.panels):
+            (u, v), (w, h) = p.center_m, p.size_m
+            if abs(u) + w / 2 > self.width_m / 2 or abs(v) + h / 2 > self.height_m / 2:
+                raise ValueError(f"panel {i} ({p.texture}) at {p.center_m} does not fit on the wall")
+            for j, (u2, v2, w2, h2) in enumerate(boxes):
+                if abs(u - u2) < (w + w2) / 2 and abs(v - v2) < (h + h2) / 2:
+                    raise ValueError(f"panels {j} and {i} overlap")
+            boxes.append((u, v, w, h))
+        return self
 
 
 class WorldConfig(_Section):
@@ -421,6 +480,12 @@ def _yaml_lines(model: BaseModel, indent: int) -> list[str]:
         if isinstance(value, BaseModel):
             lines.append(f"{pad}{name}:{note}")
             lines.extend(_yaml_lines(value, indent + 1))
+        elif isinstance(value, tuple) and value and isinstance(value[0], BaseModel):
+            lines.append(f"{pad}{name}:{note}")
+            for item in value:
+                text = yaml.safe_dump(item.model_dump(mode="json"), default_flow_style=True,
+                                      width=1000, sort_keys=False).strip()
+                lines.append(f"{pad}  - {text}")
         else:
             v = list(value) if isinstance(value, tuple) else value
             text = yaml.safe_dump(v, default_flow_style=True, width=1000).strip()

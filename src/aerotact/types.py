@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "TEXTURE_CLASSES",
     "VehicleState",
     "Setpoint",
     "MocapSample",
@@ -21,6 +22,19 @@ __all__ = [
     "TipContact",
     "BaseWrench",
 ]
+
+
+# The wall textures of the paper (Fig. 4) plus "none" (no contact), in class-id order: the
+# vocabulary shared by the wall panels, the GelSight simulator, the datasets and the classifier.
+TEXTURE_CLASSES: tuple[str, ...] = (
+    "none",
+    "flat",
+    "wood_grain",
+    "marble_mosaic",
+    "quartz_stone",
+    "diamond_vinyl",
+    "foam_mat",
+)
 
 
 @dataclass(frozen=True, slots=True)

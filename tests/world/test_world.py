@@ -126,3 +126,29 @@ def test_imu_at_rest_reads_gravity_up():
 def test_bad_spawn_rejected():
     with pytest.raises(ValueError, match="spawn_pos"):
         World(spawn_pos=(0, np.nan, 1))
+
+
+def test_contact_point_maps_to_panel_texture_and_local_patch():
+    w = World()
+    surf = w.wall_surface
+    for i, panel in enumerate(w.config.wall.panels):
+        c = surf.panel_center_world(i)
+        sp = w.surface_at(c + w.wall_frame()[1] @ np.array([0.05, 0.02, 0.0]))
+        assert sp.texture == panel.texture and sp.panel == i
+        np.testing.assert_allclose(sp.local_m, [0.05, 0.02], atol=1e-12)
+    sp = w.surface_at(np.array([w.config.wall.distance_m, 0.0, 3.0]))
+    assert sp.panel == -1 and sp.texture == "flat"
+    # a real contact on panel 3 (quartz_stone at u = 0.2 m: world y = 0.2)
+    vm = w.vehicle
+    w.set_state(np.array([w.config.wall.distance_m - vm.tip_pos_m[0] + 0.001, 0.2, 1.5]), np.eye(3))
+    c = w.tip_contact()
+    assert w.surface_at(c.point).texture == "quartz_stone"
+
+
+def test_overlapping_panels_rejected():
+    from aerotact.config import ConfigError, build_config
+
+    with pytest.raises(ConfigError, match="overlap"):
+        build_config({"world": {"wall": {"panels": [{"texture": "flat"}, {"texture": "foam_mat"}]}}})
+    with pytest.raises(ConfigError, match="texture='brick'"):
+        build_config({"world": {"wall": {"panels": [{"texture": "brick"}]}}})

@@ -23,6 +23,15 @@ __all__ = ["build_mjcf", "wall_rotation", "WALL_PIVOT_HEIGHT_M"]
 # yaws: the usual flight altitude, so tilt changes the angle of contact, not the reach.
 WALL_PIVOT_HEIGHT_M = 1.5
 
+_PANEL_RGBA = {
+    "flat": "0.85 0.45 0.35 1",
+    "wood_grain": "0.62 0.42 0.24 1",
+    "marble_mosaic": "0.88 0.88 0.86 1",
+    "quartz_stone": "0.55 0.55 0.58 1",
+    "diamond_vinyl": "0.25 0.25 0.28 1",
+    "foam_mat": "0.25 0.45 0.7 1",
+}
+
 # Rotation of the wall frame W (x horizontal, y up the face, z into the wall) before tilt/yaw.
 _R0_WALL = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
@@ -101,8 +110,19 @@ def build_mjcf(
             f'<geom name="wall" type="box" size="{wall.width_m / 2:.9g} {wall.height_m / 2:.9g} '
             f'{wall.thickness_m / 2:.9g}" friction="{wall.friction:.6g} 0.005 0.0001" '
             'rgba="0.75 0.72 0.66 1" contype="1" conaffinity="1"/>'
-            f'<site name="wall_face" pos="0 0 {-wall.thickness_m / 2:.9g}"/></body>'
+            f'<site name="wall_face" pos="0 0 {-wall.thickness_m / 2:.9g}"/>'
         )
+        # Panels: thin visual plates on the face (the texture itself lives in the GelSight model).
+        for i, panel in enumerate(wall.panels):
+            (u, v), (pw, ph) = panel.center_m, panel.size_m
+            rgba = _PANEL_RGBA.get(panel.texture, "0.8 0.8 0.8 1")
+            add(
+                f'      <geom name="panel{i}_{panel.texture}" class="visual" type="box" '
+                f'pos="{u:.9g} {v:.9g} '
+                f'{-wall.thickness_m / 2 - 0.0005:.9g}" size="{pw / 2:.9g} {ph / 2:.9g} 0.0005" '
+                f'rgba="{rgba}"/>'
+            )
+        add("    </body>")
 
     add(f'    <body name="vehicle" pos="{_v(spawn_pos)}">')
     add('      <freejoint name="root"/>')

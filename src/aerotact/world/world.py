@@ -22,7 +22,8 @@ from aerotact.config import VehicleConfig, WorldConfig  # noqa: E402
 from aerotact.so3 import R_to_quat, quat_to_R  # noqa: E402
 from aerotact.types import BaseWrench, ImuSample, TipContact, VehicleState  # noqa: E402
 from aerotact.vehicle.params import VehicleModel  # noqa: E402
-from aerotact.world.mjcf import build_mjcf, wall_rotation  # noqa: E402
+from aerotact.world.mjcf import WALL_PIVOT_HEIGHT_M, build_mjcf, wall_rotation  # noqa: E402
+from aerotact.world.panels import SurfacePoint, WallSurface  # noqa: E402
 
 __all__ = ["World"]
 
@@ -68,6 +69,7 @@ class World:
         self._tip_site = m.site("tip").id
         self._R_B_E = self.vehicle.R_B_E
         self._cf = np.zeros(6)
+        self._surface: WallSurface | None = None
         if spawn_R is not None:
             self.set_state(sp, np.asarray(spawn_R, dtype=float))
         mujoco.mj_forward(m, self.data)
@@ -179,9 +181,18 @@ class World:
     def wall_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """A point on the wall face at the pivot height and ``R_world_W`` (z into the wall)."""
         wall = self.config.wall
-        from aerotact.world.mjcf import WALL_PIVOT_HEIGHT_M
-
         return np.array([wall.distance_m, 0.0, WALL_PIVOT_HEIGHT_M]), wall_rotation(wall)
+
+    @property
+    def wall_surface(self) -> WallSurface:
+        """Panel lookup of the wall face."""
+        if self._surface is None:
+            self._surface = WallSurface(self.config.wall, *self.wall_frame())
+        return self._surface
+
+    def surface_at(self, point_world: np.ndarray) -> SurfacePoint:
+        """Texture, panel and panel coordinates of a point on the wall face (e.g. a contact)."""
+        return self.wall_surface.locate(point_world)
 
     def tilt_deg(self) -> float:
         """Angle between body z and world z [deg]."""
