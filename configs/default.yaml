@@ -32,7 +32,7 @@ vehicle:
     pad_friction: 1.0  # Gel-on-wall sliding friction coefficient.
   leg_length_m: 0.25  # Landing-gear height below the airframe CoM.
 world:
-  physics_hz: 1000  # Physics rate; the base tick of the clock.
+  physics_hz: 1200  # Physics rate, the base tick of the clock: 1200 Hz is the smallest rate above 1 kHz that the 30 Hz tactile camera, the 240 Hz motion capture and the 300 Hz controller all divide.
   gravity_m_s2: 9.81
   wall:
     enabled: true
@@ -53,18 +53,18 @@ world:
       - {texture: foam_mat, center_m: [1.0, 0.0], size_m: [0.3, 0.3]}
   integrator: implicitfast  # MuJoCo integrator name.
 mocap:
-  rate_hz: 200  # Pose rate (OptiTrack Prime: 100-240 Hz).
-  latency_s: 0.004  # Capture-to-controller latency (a few ms).
+  rate_hz: 240  # Pose rate (OptiTrack Prime: 100-240 Hz).
+  latency_s: 0.005  # Capture-to-controller latency (a few ms).
   pos_noise_m: 0.0002  # Position noise std (sub-mm).
   att_noise_deg: 0.05  # Attitude noise std per axis.
 imu:
-  gyro_noise_rad_s: 0.002  # Gyro noise std per sample (0.01 dps/sqrt(Hz) at 250 Hz).
-  accel_noise_m_s2: 0.03  # Accelerometer noise std per sample (300 ug/sqrt(Hz) at 250 Hz).
+  gyro_noise_rad_s: 0.002  # Gyro noise std per sample (0.01 dps/sqrt(Hz) at 300 Hz).
+  accel_noise_m_s2: 0.035  # Accelerometer noise std per sample (300 ug/sqrt(Hz) at 300 Hz).
 estimator:
   accel_process_noise_m_s2: 0.5  # Unmodelled acceleration std for the position/velocity filter.
   attitude_gain: 0.2  # Complementary-filter gain pulling the gyro attitude to mocap.
 control:
-  rate_hz: 250  # Controller rate: 250 Hz keeps a 10x margin over the 20 ms motor lag and the closed-loop bandwidth, and leaves the budget for perception in later issues.
+  rate_hz: 300  # Controller rate: 300 Hz keeps a 10x margin over the 20 ms motor lag and the closed-loop bandwidth, and leaves the budget for perception in later issues.
   pos_omega_rad_s: 3.0  # Position loop natural frequency.
   pos_zeta: 0.95  # Position loop damping ratio.
   pos_ki_s: 0.3  # Integral rate relative to the P term (K_i = ki_s * K_p) [1/s].
@@ -84,6 +84,6 @@ trajectory:
 sim:
   duration_s: 20.0
   seed: 0
-  record_hz: 250  # Recorder rate (a divisor of the physics rate).
+  record_hz: 100  # Recorder rate (a divisor of the physics rate); 100 Hz resolves the closed-loop dynamics for plots and metrics.
   crash_tilt_deg: 75.0  # Tilt beyond which a run counts as crashed.
   crash_pos_err_m: 3.0  # Tracking error that counts as a crash.

@@ -54,9 +54,9 @@ def test_bad_inputs_exit_2_with_message(tmp_path):
     bad.write_text("vehicle:\n  airframe_mass_kg: -2\n")
     r = runner.invoke(app, ["vehicle", "--config", str(bad)])
     assert r.exit_code == 2 and "airframe_mass_kg" in r.output
-    bad.write_text("control:\n  rate_hz: 300\n")
+    bad.write_text("control:\n  rate_hz: 350\n")
     r = runner.invoke(app, ["fly", "hover", "--config", str(bad)])
-    assert r.exit_code == 2 and "300 Hz does not divide" in r.output
+    assert r.exit_code == 2 and "350 Hz does not divide" in r.output
 
 
 def test_scene_png(tmp_path):

@@ -298,7 +298,13 @@ class WallConfig(_Section):
 
 
 class WorldConfig(_Section):
-    physics_hz: int = Field(1000, gt=0, description="Physics rate; the base tick of the clock.")
+    physics_hz: int = Field(
+        1200,
+        gt=0,
+        description="Physics rate, the base tick of the clock: 1200 Hz is the smallest rate above "
+        "1 kHz that the 30 Hz tactile camera, the 240 Hz motion capture and the 300 Hz controller "
+        "all divide.",
+    )
     gravity_m_s2: float = Field(9.81, gt=0)
     wall: WallConfig = WallConfig()
     integrator: str = Field("implicitfast", description="MuJoCo integrator name.")
@@ -318,8 +324,8 @@ class WorldConfig(_Section):
 class MocapConfig(_Section):
     """Motion capture (OptiTrack class): pose of the vehicle body."""
 
-    rate_hz: int = Field(200, gt=0, description="Pose rate (OptiTrack Prime: 100-240 Hz).")
-    latency_s: float = Field(0.004, ge=0, description="Capture-to-controller latency (a few ms).")
+    rate_hz: int = Field(240, gt=0, description="Pose rate (OptiTrack Prime: 100-240 Hz).")
+    latency_s: float = Field(0.005, ge=0, description="Capture-to-controller latency (a few ms).")
     pos_noise_m: float = Field(0.0002, ge=0, description="Position noise std (sub-mm).")
     att_noise_deg: float = Field(0.05, ge=0, description="Attitude noise std per axis.")
 
@@ -328,10 +334,10 @@ class ImuConfig(_Section):
     """Flight-controller IMU (MPU-9250 class on a Pixracer), sampled at the control rate."""
 
     gyro_noise_rad_s: float = Field(
-        0.002, ge=0, description="Gyro noise std per sample (0.01 dps/sqrt(Hz) at 250 Hz)."
+        0.002, ge=0, description="Gyro noise std per sample (0.01 dps/sqrt(Hz) at 300 Hz)."
     )
     accel_noise_m_s2: float = Field(
-        0.03, ge=0, description="Accelerometer noise std per sample (300 ug/sqrt(Hz) at 250 Hz)."
+        0.035, ge=0, description="Accelerometer noise std per sample (300 ug/sqrt(Hz) at 300 Hz)."
     )
 
 
@@ -354,9 +360,9 @@ class MotionControlConfig(_Section):
     linearization; gains are set by natural frequency and damping of the closed loop."""
 
     rate_hz: int = Field(
-        250,
+        300,
         gt=0,
-        description="Controller rate: 250 Hz keeps a 10x margin over the 20 ms motor lag and the "
+        description="Controller rate: 300 Hz keeps a 10x margin over the 20 ms motor lag and the "
         "closed-loop bandwidth, and leaves the budget for perception in later issues.",
     )
     pos_omega_rad_s: float = Field(3.0, gt=0, description="Position loop natural frequency.")
@@ -404,7 +410,10 @@ class SimConfig(_Section):
 
     duration_s: float = Field(20.0, gt=0)
     seed: int = 0
-    record_hz: int = Field(250, gt=0, description="Recorder rate (a divisor of the physics rate).")
+    record_hz: int = Field(
+        100, gt=0, description="Recorder rate (a divisor of the physics rate); 100 Hz resolves "
+        "the closed-loop dynamics for plots and metrics."
+    )
     crash_tilt_deg: float = Field(75.0, gt=0, description="Tilt beyond which a run counts as crashed.")
     crash_pos_err_m: float = Field(3.0, gt=0, description="Tracking error that counts as a crash.")
 

@@ -18,14 +18,14 @@ def _truth(t, a=np.array([0.5, -0.2, 0.1])):
 
 def test_tracks_accelerating_vehicle_through_late_noisy_mocap():
     a = np.array([0.5, -0.2, 0.1])
-    clock = Clock(1000)
-    mc = MotionCapture(MocapConfig(latency_s=0.004), clock, np.random.default_rng(0))
+    clock = Clock(1200)
+    mc = MotionCapture(MocapConfig(latency_s=0.005), clock, np.random.default_rng(0))
     R = _truth(0.0).R
-    est = StateEstimator(EstimatorConfig(), 0.004, 2e-4, G, _truth(0.0))
+    est = StateEstimator(EstimatorConfig(), 4 / 1200, 2e-4, G, _truth(0.0))
     rng = np.random.default_rng(1)
     errs_p, errs_v = [], []
-    for k in range(1, 3001):  # 3 s at 1 kHz
-        t = k * 1e-3
+    for k in range(1, 3601):  # 3 s at 1200 Hz, estimator at 300 Hz
+        t = k / 1200
         if k % mc.divisor == 0:
             mc.capture(_truth(t))
         if k % 4 == 0:
@@ -33,20 +33,20 @@ def test_tracks_accelerating_vehicle_through_late_noisy_mocap():
             est.predict(ImuSample(t, rng.normal(0, 0.002, 3), f))
             z = mc.poll(t)
             if z is not None:
-                assert z.t_available - z.t_capture == pytest.approx(0.004)
+                assert z.t_available - z.t_capture == pytest.approx(0.005)
                 est.correct(z)
             if t > 1.0:
                 tr = _truth(t)
                 errs_p.append(np.linalg.norm(est.p - tr.p))
                 errs_v.append(np.linalg.norm(est.v - tr.v))
-    # at up to 1.4 m/s, a 4 ms latency uncompensated would be ~5 mm of lag
+    # at up to 1.4 m/s, a 5 ms latency uncompensated would be ~7 mm of lag
     assert np.median(errs_p) < 0.5e-3
     assert np.median(errs_v) < 0.02
     assert rotation_angle(est.R, R) < np.radians(0.2)
 
 
 def test_mocap_noise_statistics_and_latency():
-    clock = Clock(1000)
+    clock = Clock(1200)
     cfg = MocapConfig(pos_noise_m=1e-3, att_noise_deg=0.5, latency_s=0.005)
     mc = MotionCapture(cfg, clock, np.random.default_rng(3))
     tr = VehicleState(0.0, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3))
@@ -66,8 +66,8 @@ def test_mocap_noise_statistics_and_latency():
 
 
 def test_mocap_rate_must_divide_physics_rate():
-    with pytest.raises(ValueError, match="mocap rate 240 Hz"):
-        MotionCapture(MocapConfig(rate_hz=240), Clock(1000), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="mocap rate 250 Hz"):
+        MotionCapture(MocapConfig(rate_hz=250), Clock(1200), np.random.default_rng(0))
 
 
 def test_attitude_correction_pulls_towards_mocap():

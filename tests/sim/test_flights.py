@@ -53,12 +53,12 @@ def test_unknown_scenario_lists_known_ones():
 def test_bad_duration_and_rates_rejected():
     with pytest.raises(ValueError, match="duration_s"):
         fly("hover", duration_s=-1)
-    with pytest.raises(ValueError, match="controller rate 300 Hz"):
-        fly("hover", Config().with_updates(control={"rate_hz": 300}), duration_s=0.1)
+    with pytest.raises(ValueError, match="controller rate 350 Hz"):
+        fly("hover", Config().with_updates(control={"rate_hz": 350}), duration_s=0.1)
 
 
 def test_every_scenario_runs_briefly():
     for name in SCENARIOS:
         r = fly(name, duration_s=0.5, seed=0)
         assert not r.metrics["crashed"]
-        assert len(r.data["t"]) == 125
+        assert len(r.data["t"]) == 50  # 0.5 s at the 100 Hz recorder

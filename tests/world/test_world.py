@@ -71,7 +71,7 @@ def test_yaw_drag_torque_spins_vehicle_in_expected_direction():
     w.set_thrusts(f)
     w.step(200)
     Jz = vm.inertia_kgm2[2, 2]
-    assert w.vehicle_state().omega[2] == pytest.approx(1.0 / Jz * 0.2, rel=0.02)
+    assert w.vehicle_state().omega[2] == pytest.approx(1.0 / Jz * 200 * w.dt, rel=0.02)
 
 
 def test_ft_sensor_reads_rod_weight_at_hover():

@@ -54,6 +54,12 @@ class GeometricController:
         self.K_R = c.att_omega_rad_s**2
         self.K_W = 2.0 * c.att_zeta * c.att_omega_rad_s
         self.K_RI = c.att_ki_s * self.K_R
+        # Scalars read on every tick, cached off the (pydantic) config.
+        self._int_zone2 = c.int_zone_m**2
+        self._int_lim_p = c.pos_int_limit_m_s2 / self.K_i if self.K_i > 0 else 0.0
+        self._int_lim_R = c.att_int_limit_rad_s2 / self.K_RI if self.K_RI > 0 else 0.0
+        self._a_xy = c.acc_limit_xy_m_s2
+        self._a_z = c.acc_limit_z_m_s2
         self.int_p = np.zeros(3)
         self.int_R = np.zeros(3)
         self.e_p = np.zeros(3)
@@ -76,35 +82,32 @@ class GeometricController:
         integrate : bool
             False freezes the integrators (allocation saturated last tick).
         """
-        c = self.config
         m, J = self.model.m, self.model.J
         R, Om = state.R, state.omega
         e_p = state.p - sp.p
         e_v = state.v - sp.v
-        if integrate and self.K_i > 0 and float(e_p @ e_p) < c.int_zone_m**2:
-            self.int_p += e_p * self.dt
-            lim = c.pos_int_limit_m_s2 / self.K_i
-            self.int_p = np.minimum(np.maximum(self.int_p, -lim), lim)
+        if integrate and self.K_i > 0 and float(e_p @ e_p) < self._int_zone2:
+            lim = self._int_lim_p
+            self.int_p = np.minimum(np.maximum(self.int_p + e_p * self.dt, -lim), lim)
         a_fb = -self.K_p * e_p - self.K_v * e_v - self.K_i * self.int_p
         # Bound the feedback acceleration within what the thrust bounds allow (horizontal
         # direction preserved, vertical separately).
         n_xy = math.hypot(a_fb[0], a_fb[1])
-        if n_xy > c.acc_limit_xy_m_s2:
-            a_fb[:2] *= c.acc_limit_xy_m_s2 / n_xy
-        if abs(a_fb[2]) > c.acc_limit_z_m_s2:
-            a_fb[2] = math.copysign(c.acc_limit_z_m_s2, a_fb[2])
+        if n_xy > self._a_xy:
+            a_fb[:2] *= self._a_xy / n_xy
+        if abs(a_fb[2]) > self._a_z:
+            a_fb[2] = math.copysign(self._a_z, a_fb[2])
         a_des = sp.a + a_fb
-        V_B = R.T @ state.v
-        V_dot_des = R.T @ a_des - cross(Om, V_B)
+        Rt = R.T
+        V_dot_des = Rt @ a_des - cross(Om, Rt @ state.v)
 
-        Rd = sp.R
-        e_R = _vee_skew(Rd.T @ R)
-        RtRd = R.T @ Rd
-        e_W = Om - RtRd @ sp.omega
+        RdtR = sp.R.T @ R
+        e_R = _vee_skew(RdtR)
+        # e_W = Omega - R^T R_d Omega_d, with R^T R_d = (R_d^T R)^T
+        e_W = Om - RdtR.T @ sp.omega
         if integrate and self.K_RI > 0:
-            self.int_R += e_R * self.dt
-            lim = c.att_int_limit_rad_s2 / self.K_RI
-            self.int_R = np.minimum(np.maximum(self.int_R, -lim), lim)
+            lim = self._int_lim_R
+            self.int_R = np.minimum(np.maximum(self.int_R + e_R * self.dt, -lim), lim)
         W_dot_des = -self.K_R * e_R - self.K_W * e_W - self.K_RI * self.int_R
         self.e_p, self.e_R, self.a_des = e_p, e_R, a_des
         return np.concatenate([m * V_dot_des, J @ W_dot_des])

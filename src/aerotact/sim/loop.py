@@ -142,7 +142,6 @@ def fly(
     n_ctrl = 0
     sp = traj.sample(0.0)
     res = None
-    truth_k = -1
     report_every = clock.physics_hz
     t_wall0 = time.perf_counter()
     for k in range(n_ticks):
@@ -163,18 +162,16 @@ def fly(
             j = 0
             n_ctrl += 1
             n_sat += res.saturated
-            truth = world.vehicle_state()
-            truth_k = k
-            err = float(np.linalg.norm(truth.p - sp.p))
-            tilt = math.acos(max(-1.0, min(1.0, truth.R[2, 2])))
-            if not np.all(np.isfinite(truth.p)) or err > crash_err or tilt > crash_tilt:
+            p_true, cos_tilt = world.position_and_tilt_cos()
+            err = float(np.linalg.norm(p_true - sp.p))
+            tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
+            if not math.isfinite(err) or err > crash_err or tilt > crash_tilt:
                 crashed = True
                 crash_reason = (
                     f"position error {err:.2f} m" if err > crash_err else f"tilt {math.degrees(tilt):.0f} deg"
                 )
         if k % rdiv == 0:
-            if truth_k != k:
-                truth = world.vehicle_state()
+            truth = world.vehicle_state()
             rec.append(
                 t,
                 p=truth.p,

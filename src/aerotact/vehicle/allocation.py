@@ -23,6 +23,8 @@ cost.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import lsq_linear
 
@@ -69,7 +71,7 @@ class Allocator:
         w = np.asarray(wrench, dtype=float)
         if w.shape != (6,):
             raise ValueError(f"wrench must have shape (6,), got {w.shape}")
-        if not np.all(np.isfinite(w)):
+        if not math.isfinite(float(w.sum())):  # NaN and inf propagate through the sum
             raise ValueError(f"wrench must be finite, got {w.tolist()}")
         f = self.B_inv @ w
         f_lo, f_hi = float(f.min()), float(f.max())

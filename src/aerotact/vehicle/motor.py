@@ -8,6 +8,8 @@ thrust axis, ``-k_m s_i T_i``, is applied by the world (its actuator gear), from
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from aerotact.vehicle.params import VehicleModel
@@ -45,7 +47,7 @@ class MotorModel:
         allocator is responsible for bounds, the motor does not silently clip them.
         """
         T = np.asarray(thrusts, dtype=float)
-        if T.shape != self.omega.shape or not np.all(np.isfinite(T)):
+        if T.shape != self.omega.shape or not math.isfinite(float(T.sum())):
             raise ValueError(f"thrusts must be a finite array of shape {self.omega.shape}, got {T}")
         w = np.sqrt(np.maximum(T, 0.0) / self.k_f)
         tol = 1e-6 * self.omega_max

@@ -125,6 +125,12 @@ class World:
             omega=d.qvel[3:6].copy(),
         )
 
+    def position_and_tilt_cos(self) -> tuple[np.ndarray, float]:
+        """CoM position [m] and cos of the tilt (body z against world z), cheaply."""
+        q = self.data.qpos
+        x, y = q[4], q[5]
+        return q[0:3].copy(), float(1.0 - 2.0 * (x * x + y * y))
+
     def imu(self) -> ImuSample:
         """Ideal gyro [rad/s] and accelerometer (specific force) [m/s^2] at the CoM, in B."""
         s = self.data.sensordata
