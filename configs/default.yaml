@@ -87,3 +87,43 @@ sim:
   record_hz: 100  # Recorder rate (a divisor of the physics rate); 100 Hz resolves the closed-loop dynamics for plots and metrics.
   crash_tilt_deg: 75.0  # Tilt beyond which a run counts as crashed.
   crash_pos_err_m: 3.0  # Tracking error that counts as a crash.
+gelsight:
+  width_px: 320  # image width
+  height_px: 240  # image height
+  frame_rate_hz: 30.0  # camera frame rate
+  pixel_pitch_mm: 0.055  # gel-surface size of one pixel
+  latency_s: 0.03333333333333333  # image latency (DESIGN.md: ~one frame)
+  marker_spacing_mm: 1.7  # marker grid spacing
+  marker_radius_mm: 0.32  # marker dot radius
+  marker_jitter_mm: 0.03  # std of marker position irregularity
+  marker_radius_jitter: 0.06  # relative std of marker radius
+  marker_grid_rotation_deg: 0.6  # grid rotation in the image
+  marker_opacity: [0.72, 0.74, 0.67]  # R, G, B fraction of light a marker absorbs
+  marker_grain: 0.05  # relative std of the ink density inside a marker
+  marker_edge_px: 0.7  # std of the marker edge blur
+  gel_radius_mm: 30.0  # dome radius of curvature
+  gel_thickness_mm: 3.0  # elastomer layer thickness
+  youngs_modulus_pa: 300000.0  # elastomer Young's modulus
+  poisson_ratio: 0.49  # elastomer Poisson ratio
+  friction_coefficient: 1.0  # gel-object Coulomb friction
+  normal_stiffness_n_per_m1p5: 474000.0  # k in F = k d^1.5
+  tangential_stiffening: 4.5  # thin-layer factor on shear modulus
+  radial_spread_coefficient: 0.12  # outward squeeze-out factor
+  decay_length_mm: 3.0  # decay length of displacement outside contact
+  imprint_blur_mm: 0.05  # std of the imprint smoothing
+  max_force_n: 60.0  # largest accepted normal force
+  led_azimuth_deg: [180.0, 350.0, 95.0]  # R, G, B LED azimuths
+  led_elevation_deg: 28.0  # LED elevation above the gel plane
+  led_gain_dn: [320.0, 220.0, 270.0]  # R, G, B LED gains
+  led_crosstalk: 0.08  # fraction of an LED seen by the other channels
+  ambient_dn: [100.0, 94.0, 110.0]  # R, G, B ambient
+  led_falloff: 0.5  # LED intensity falloff across the view
+  vignetting: 0.08  # relative darkening in the corners
+  mottling_dn: 2.5  # std of the fixed background mottling
+  specks: 12  # number of fixed dust specks in the background
+  noise_std_dn: 1.3  # std of Gaussian camera noise
+  blur_sigma_px: 0.5  # std of the Gaussian image blur
+tactile_camera:
+  exposure_s: 0.008  # Exposure time: sliding blurs the image over it.
+  drop_probability: 0.005  # Chance that a frame is lost (USB cameras drop a few per 1000).
+  seed_offset: 17  # Decorrelates the camera's noise from other sensors.

@@ -418,6 +418,18 @@ class SimConfig(_Section):
     crash_pos_err_m: float = Field(3.0, gt=0, description="Tracking error that counts as a crash.")
 
 
+def _gelsight():
+    from aerotact.sensors.gelsight.config import GelSightConfig
+
+    return GelSightConfig()
+
+
+def _tactile_camera():
+    from aerotact.sensors.gelsight.camera import TactileCameraConfig
+
+    return TactileCameraConfig()
+
+
 class Config(_Section):
     """The whole configuration of a run."""
 
@@ -429,6 +441,8 @@ class Config(_Section):
     control: MotionControlConfig = MotionControlConfig()
     trajectory: TrajectoryConfig = TrajectoryConfig()
     sim: SimConfig = SimConfig()
+    gelsight: "GelSightConfig" = Field(default_factory=_gelsight)
+    tactile_camera: "TactileCameraConfig" = Field(default_factory=_tactile_camera)
 
     def with_updates(self, **sections: dict[str, Any]) -> Config:
         """Return a copy with some fields changed, validated, e.g.
@@ -512,3 +526,9 @@ def dump_config(cfg: Config) -> str:
 def save_config(cfg: Config, path: str | Path) -> None:
     """Write a config as commented YAML."""
     Path(path).write_text(dump_config(cfg))
+
+
+from aerotact.sensors.gelsight.camera import TactileCameraConfig  # noqa: E402
+from aerotact.sensors.gelsight.config import GelSightConfig  # noqa: E402
+
+Config.model_rebuild()

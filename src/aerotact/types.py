@@ -21,6 +21,8 @@ __all__ = [
     "AllocationResult",
     "TipContact",
     "BaseWrench",
+    "TactileTruth",
+    "TactileFrame",
 ]
 
 
@@ -174,6 +176,8 @@ class TipContact:
     force_E : (3,) ndarray
         Force the surface exerts on the pad, in the end-effector frame E [N]. Pushing a wall
         straight ahead gives a negative z component.
+    torsion_nm : float
+        Torsional friction torque the surface exerts on the pad about ``normal`` [N m].
     """
 
     t: float
@@ -182,6 +186,7 @@ class TipContact:
     normal: np.ndarray
     penetration_m: float
     force_E: np.ndarray
+    torsion_nm: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,3 +208,61 @@ class BaseWrench:
     t: float
     force: np.ndarray
     torque: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class TactileTruth:
+    """Ground truth of a simulated tactile frame, for evaluation only (never for control).
+
+    The GelSight sensor frame S has x to the right and y down the image and z out of the gel
+    towards the touched surface (``z_S = z_E``; ``R_E_S = diag(-1, -1, 1)``).
+
+    Attributes
+    ----------
+    in_contact : bool
+    force_S : (3,) ndarray
+        Force the surface exerts on the gel, frame S [N] (pressing: negative z).
+    torque_nm : float
+        Torque the surface exerts on the gel about z_S [N m].
+    texture : str
+        Texture under the sensor (``"none"`` without contact).
+    texture_id : int
+        Its index in ``TEXTURE_CLASSES``.
+    marker_px : (N, 2) ndarray
+        True marker centres (x, y) in the image [px].
+    force_saturated : bool
+        The normal force exceeded the sensor model's range and was rendered at its limit.
+    """
+
+    in_contact: bool
+    force_S: np.ndarray
+    torque_nm: float
+    texture: str
+    texture_id: int
+    marker_px: np.ndarray
+    force_saturated: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class TactileFrame:
+    """One GelSight camera frame.
+
+    Attributes
+    ----------
+    index : int
+        Frame counter since the camera started (gaps mark dropped frames).
+    t_capture : float
+        Middle of the exposure [s].
+    t_available : float
+        When the frame reaches the perception code (capture plus latency) [s].
+    image : (H, W, 3) ndarray, uint8
+        RGB image.
+    truth : TactileTruth or None
+        Simulation ground truth; None for real frames.
+    """
+
+    index: int
+    t_capture: float
+    t_available: float
+    image: np.ndarray
+    truth: TactileTruth | None = None

@@ -69,6 +69,7 @@ class World:
         self._tip_site = m.site("tip").id
         self._R_B_E = self.vehicle.R_B_E
         self._cf = np.zeros(6)
+        self._vel6 = np.zeros(6)
         self._surface: WallSurface | None = None
         if spawn_R is not None:
             self.set_state(sp, np.asarray(spawn_R, dtype=float))
@@ -167,6 +168,7 @@ class World:
                 continue
             mujoco.mj_contactForce(m, d, i, self._cf)
             fn = float(self._cf[0])
+            torsion = float(self._cf[3]) if c.dim >= 4 else 0.0
             if fn <= best_fn:
                 continue
             frame = c.frame.reshape(3, 3)
@@ -177,12 +179,21 @@ class World:
             normal = frame[0] if pad_is_g2 else -frame[0]
             other = self._geom_names[g1 if pad_is_g2 else g2]
             best_fn = fn
-            best = (other, c.pos.copy(), normal.copy(), -float(c.dist), f_pad)
+            # The torsional torque acts on geom2 about +frame[0]; on the pad about ``normal``
+            # in both cases (the two sign flips cancel when the pad is geom1).
+            best = (other, c.pos.copy(), normal.copy(), -float(c.dist), f_pad, torsion)
         if best is None:
             return None
-        other, pos, normal, pen, f_pad = best
+        other, pos, normal, pen, f_pad, tors = best
         R_W_E = d.site_xmat[self._tip_site].reshape(3, 3)
-        return TipContact(float(d.time), other, pos, normal, pen, R_W_E.T @ f_pad)
+        return TipContact(float(d.time), other, pos, normal, pen, R_W_E.T @ f_pad, tors)
+
+    def tip_velocity(self) -> np.ndarray:
+        """Linear velocity of the pad apex in W [m/s]."""
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip_site, self._vel6, 0
+        )
+        return self._vel6[3:].copy()
 
     def wall_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """A point on the wall face at the pivot height and ``R_world_W`` (z into the wall)."""
