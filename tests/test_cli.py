@@ -15,7 +15,7 @@ def _json(result):
     return json.loads(result.stdout)
 
 
-@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene"])
+@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene", "render"])
 def test_help(verb):
     r = runner.invoke(app, [verb, "--help"])
     assert r.exit_code == 0 and "Usage" in r.output
@@ -69,3 +69,30 @@ def test_scene_png(tmp_path):
 
     img = matplotlib.image.imread(out)
     assert img.shape[:2] == (640, 960) and img.std() > 0.05
+
+
+def test_render_press_json_and_png(tmp_path):
+    out = tmp_path / "press.png"
+    d = _json(runner.invoke(app, ["render", "--texture", "wood_grain", "--force", "8", "--shear", "2,-1",
+                                  "--torque", "0.01", "--out", str(out), "--repeat", "3", "--json"]))
+    assert d["renderer"] == "fast" and d["frames"] == 3 and d["ms_per_frame_median"] > 0
+    assert d["in_contact"] and d["max_marker_disp_px"] > 1.0
+    import cv2
+
+    assert cv2.imread(str(out)).shape == (240, 320, 3)
+
+
+def test_render_sheet(tmp_path):
+    out = tmp_path / "sheet.png"
+    r = runner.invoke(app, ["render", "--sheet", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    import cv2
+
+    assert cv2.imread(str(out)).shape == (7 * 240, 6 * 320, 3)
+
+
+def test_render_bad_inputs():
+    for args, msg in ((["--texture", "brick"], "unknown texture 'brick'"), (["--force", "-2"], "--force"),
+                      (["--shear", "1"], "--shear"), (["--renderer", "povray"], "povray")):
+        r = runner.invoke(app, ["render", *args])
+        assert r.exit_code == 2 and msg in r.output, r.output

@@ -196,6 +196,112 @@ def scene(
     typer.echo(f"wrote {out}", err=True)
 
 
+def _pair(text: str, name: str) -> tuple[float, float]:
+    try:
+        a, b = (float(x) for x in text.split(","))
+    except ValueError:
+        raise _InputError(f"{name} must be two numbers 'FX,FY' in N, got {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise _InputError(f"{name} must be finite, got {text!r}")
+    return a, b
+
+
+@app.command()
+def render(
+    texture: str = typer.Option("flat", "--texture", help="Texture pressed (see aerotact.types.TEXTURE_CLASSES)."),
+    force: float = typer.Option(5.0, "--force", help="Normal force [N], >= 0."),
+    shear: Optional[str] = typer.Option(None, "--shear", help="Shear 'FX,FY' [N] in the sensor frame (x right, y down the image)."),
+    torque: float = typer.Option(0.0, "--torque", help="Torque about the sensor normal [N m]."),
+    renderer: str = typer.Option("fast", "--renderer", help="fast | taxim"),
+    sheet: bool = typer.Option(False, "--sheet", help="Render the contact sheet: every texture at 2, 5, 10 N with and without shear, plus the reference."),
+    out: Optional[Path] = typer.Option(None, "--out", help="PNG file to write."),
+    repeat: int = typer.Option(0, "--repeat", help="Also time N renders of this press."),
+    seed: int = typer.Option(0, "--seed", help="Sensor pattern and noise seed."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Render one simulated GelSight frame from a static press (no flight), or a contact sheet."""
+    import time
+
+    import numpy as np
+
+    from aerotact.sensors.gelsight import GelContact, GelSightModel
+    from aerotact.sensors.gelsight.camera import TILE_MM
+    from aerotact.sensors.gelsight.sheet import contact_sheet
+    from aerotact.sensors.gelsight.textures import make_texture, sample_patch
+    from aerotact.types import TEXTURE_CLASSES
+
+    try:
+        if texture not in TEXTURE_CLASSES:
+            raise _InputError(f"unknown texture {texture!r}; allowed: {', '.join(TEXTURE_CLASSES)}")
+        if not (math.isfinite(force) and force >= 0):
+            raise _InputError(f"--force must be a finite number >= 0 N, got {force}")
+        if not math.isfinite(torque):
+            raise _InputError(f"--torque must be finite, got {torque}")
+        if repeat < 0:
+            raise _InputError(f"--repeat must be >= 0, got {repeat}")
+        fx, fy = _pair(shear, "--shear") if shear else (0.0, 0.0)
+        model = GelSightModel(seed=seed, renderer=renderer)
+        cfg = model.config
+        rng = np.random.default_rng(seed)
+        if sheet:
+            if out is None:
+                raise _InputError("--sheet needs --out FILE.png")
+            out.parent.mkdir(parents=True, exist_ok=True)
+            contact_sheet(model, seed=seed, path=out)
+            typer.echo(f"wrote {out}", err=True)
+            if as_json:
+                _emit({"renderer": renderer, "sheet": str(out)})
+            return
+        contact = None
+        if texture != "none" and force > 0:
+            tile = make_texture(texture, np.random.default_rng([seed, TEXTURE_CLASSES.index(texture)]),
+                                size_mm=TILE_MM, pitch_mm=cfg.pixel_pitch_mm)
+            patch = sample_patch(tile, cfg.pixel_pitch_mm, (TILE_MM / 2, TILE_MM / 2), 0.0, cfg.shape,
+                                 cfg.pixel_pitch_mm)
+            contact = GelContact(normal_force_n=force, shear_force_n=(fx, fy), torque_nm=torque,
+                                 texture_mm=patch)
+        image, truth = model.frame(contact, rng)
+    except (ValueError, ImportError, _InputError) as exc:
+        _fail(exc)
+    result = {"renderer": renderer, "texture": texture, "force_n": force, "shear_n": [fx, fy],
+              "torque_nm": torque, "in_contact": truth.in_contact,
+              "max_marker_disp_px": float(np.abs(truth.marker_displacement_px).max())}
+    if out is not None:
+        import cv2
+
+        out.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(out), image[..., ::-1])
+        typer.echo(f"wrote {out}", err=True)
+    if repeat:
+        state = model.gel_state(contact)
+        from aerotact.sensors.gelsight.markers import displaced_markers_px
+
+        marker_px = displaced_markers_px(model.markers, state, cfg)
+        render_ms, frame_ms = [], []
+        for _ in range(min(10, repeat)):  # warm-up
+            model.renderer.render(state, marker_px, rng)
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            model.renderer.render(state, marker_px, rng)
+            t1 = time.perf_counter()
+            model.frame(contact, rng)
+            t2 = time.perf_counter()
+            render_ms.append((t1 - t0) * 1e3)
+            frame_ms.append((t2 - t1) * 1e3)
+        result.update({
+            "ms_per_frame_median": float(np.median(render_ms)),
+            "ms_per_frame_with_contact_median": float(np.median(frame_ms)),
+            "frames": repeat,
+        })
+    if as_json:
+        _emit(result)
+        return
+    typer.echo(f"{texture} {force:g} N: max marker motion {result['max_marker_disp_px']:.2f} px")
+    if repeat:
+        typer.echo(f"render {result['ms_per_frame_median']:.2f} ms/frame (median of {repeat}); "
+                   f"with contact mechanics {result['ms_per_frame_with_contact_median']:.2f} ms")
+
+
 def main() -> None:
     app()
 
