@@ -1,0 +1,417 @@
+"""Contact force from marker motion: the paper's kNN (K = 50) and stronger alternatives.
+
+In: the marker feature, ``(n, 2N)`` float (dx, dy per tracked marker, px, interleaved as
+``MarkerField.feature()`` gives it; N = 39 in the paper: 78 dimensions).
+Out: ``ForcePrediction``: the 3-axis contact force in the GelSight sensor frame S [N]
+(x right, y down the image, z out of the gel: pressing gives negative z) with a per-axis
+standard deviation that the fusion filter uses as measurement noise.
+
+Estimators (one interface: ``fit(features, forces)`` / ``predict(features)``):
+
+- ``knn``: the paper's. Euclidean kNN on the raw feature, K = 50, uniform weights; the
+  uncertainty is the spread of the neighbours' forces (``std / sqrt(K)`` is the error of
+  their mean; we report the plain std, which also carries the label noise). Fitted with
+  scikit-learn's ``KNeighborsRegressor``; the online single-frame path is an exact float32
+  brute-force search (same neighbours), 5-10x faster than scikit-learn's per-call overhead.
+- ``knn_weighted``: kNN on standardised features with inverse-distance weights and K chosen
+  by cross-validation on the training set.
+- ``ridge``: ridge regression on physically motivated features: mean motion (shear),
+  mean radial spread and divergence (normal force, with its powers 1/2 and 2/3 because force
+  grows with indentation^1.5), curl (torque), plus the raw feature.
+- ``mlp``: an ensemble of five small multilayer perceptrons on standardised features; the
+  ensemble spread is the uncertainty.
+
+Saved models are a single file (``save_model`` / ``load_model``) that carries the format
+version, the estimator, the marker layout and the sensor config it was trained for.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "ForcePrediction",
+    "ForceEstimator",
+    "KnnEstimator",
+    "WeightedKnnEstimator",
+    "RidgeEstimator",
+    "MlpEstimator",
+    "ESTIMATORS",
+    "make_estimator",
+    "save_model",
+    "load_model",
+    "MODEL_FORMAT",
+]
+
+MODEL_FORMAT = "aerotact.force-model/1"
+
+
+@dataclass(frozen=True)
+class ForcePrediction:
+    """Predicted contact force.
+
+    Attributes
+    ----------
+    force : (n, 3) ndarray
+        Force the surface exerts on the gel, sensor frame S [N].
+    std : (n, 3) ndarray
+        Per-axis standard deviation of that estimate [N].
+    """
+
+    force: np.ndarray
+    std: np.ndarray
+
+
+def _check_xy(X: np.ndarray, F: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    X = np.asarray(X, dtype=np.float64)
+    if X.ndim == 1:
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] % 2 or X.shape[1] == 0:
+        raise ValueError(f"features must have shape (n, 2N) with (dx, dy) per marker, got {X.shape}")
+    if not np.all(np.isfinite(X)):
+        bad = np.argwhere(~np.isfinite(X))[0]
+        raise ValueError(
+            f"features contain NaN or inf (first at sample {bad[0]}, column {bad[1]}); "
+            "drop invalid frames before predicting"
+        )
+    if F is not None:
+        F = np.asarray(F, dtype=np.float64)
+        if F.shape != (X.shape[0], 3):
+            raise ValueError(f"forces must have shape ({X.shape[0]}, 3), got {F.shape}")
+        if not np.all(np.isfinite(F)):
+            raise ValueError("forces contain NaN or inf")
+    return X, F
+
+
+class ForceEstimator(ABC):
+    """Feature -> force regressor with an uncertainty."""
+
+    name: str = ""
+
+    def __init__(self) -> None:
+        self.n_features: int | None = None
+
+    def fit(self, features: np.ndarray, forces: np.ndarray) -> ForceEstimator:
+        """Fit on ``features`` (n, 2N) [px] and ``forces`` (n, 3) [N]."""
+        X, F = _check_xy(features, forces)
+        if X.shape[0] < 2:
+            raise ValueError(f"need at least 2 training samples, got {X.shape[0]}")
+        self.n_features = X.shape[1]
+        self._fit(X, F)
+        return self
+
+    def predict(self, features: np.ndarray) -> ForcePrediction:
+        """Predict for ``features`` (n, 2N) or one (2N,) vector [px]."""
+        if self.n_features is None:
+            raise RuntimeError(f"{self.name} estimator is not fitted")
+        X, _ = _check_xy(features)
+        if X.shape[1] != self.n_features:
+            raise ValueError(
+                f"features have {X.shape[1]} columns; this model was trained on {self.n_features} "
+                f"({self.n_features // 2} markers)"
+            )
+        return self._predict(X)
+
+    @abstractmethod
+    def _fit(self, X: np.ndarray, F: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def _predict(self, X: np.ndarray) -> ForcePrediction: ...
+
+
+class KnnEstimator(ForceEstimator):
+    """The paper's kNN: K nearest training samples (Euclidean, raw feature), mean force.
+
+    Parameters
+    ----------
+    k : int
+        Neighbours (paper: 50).
+    """
+
+    name = "knn"
+
+    def __init__(self, k: int = 50):
+        super().__init__()
+        if k < 1:
+            raise ValueError(f"k must be >= 1, got {k}")
+        self.k = int(k)
+
+    def _fit(self, X: np.ndarray, F: np.ndarray) -> None:
+        from sklearn.neighbors import KNeighborsRegressor
+
+        if X.shape[0] < self.k:
+            raise ValueError(f"k={self.k} needs at least {self.k} training samples, got {X.shape[0]}")
+        self.sk = KNeighborsRegressor(n_neighbors=self.k, weights="uniform").fit(X, F)
+        self._X32 = np.ascontiguousarray(X, dtype=np.float32)
+        self._sq = (self._X32.astype(np.float64) ** 2).sum(axis=1)
+        self._F = F
+
+    def neighbours(self, x: np.ndarray) -> np.ndarray:
+        """Indices of the K nearest training samples of one feature vector (exact search)."""
+        x32 = np.asarray(x, dtype=np.float32)
+        # |X - x|^2 = |X|^2 - 2 X.x + |x|^2; the last term does not change the ranking.
+        d = self._sq - 2.0 * (self._X32 @ x32).astype(np.float64)
+        return np.argpartition(d, self.k - 1)[: self.k]
+
+    def _predict(self, X: np.ndarray) -> ForcePrediction:
+        if X.shape[0] == 1:
+            idx = self.neighbours(X[0])[None, :]
+        else:
+            idx = self.sk.kneighbors(X, return_distance=False)
+        nb = self._F[idx]  # (n, k, 3)
+        return ForcePrediction(nb.mean(axis=1), nb.std(axis=1))
+
+
+class _Standardised(ForceEstimator):
+    def _standardise_fit(self, X: np.ndarray) -> np.ndarray:
+        self.mu = X.mean(axis=0)
+        self.sigma = X.std(axis=0) + 1e-6
+        return (X - self.mu) / self.sigma
+
+    def _standardise(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.mu) / self.sigma
+
+
+class WeightedKnnEstimator(_Standardised):
+    """kNN on standardised features, inverse-distance weights, K by 3-fold cross-validation.
+
+    Parameters
+    ----------
+    k_grid : tuple of int
+        Candidate K.
+    """
+
+    name = "knn_weighted"
+
+    def __init__(self, k_grid: tuple[int, ...] = (5, 10, 20, 35, 50)):
+        super().__init__()
+        self.k_grid = tuple(int(k) for k in k_grid)
+
+    def _fit(self, X: np.ndarray, F: np.ndarray) -> None:
+        from sklearn.model_selection import KFold
+        from sklearn.neighbors import KNeighborsRegressor
+
+        Z = self._standardise_fit(X)
+        ks = [k for k in self.k_grid if k < 0.6 * len(Z)] or [1]
+        best, best_err = ks[0], math.inf
+        for k in ks:
+            err = 0.0
+            for tr, va in KFold(3, shuffle=True, random_state=0).split(Z):
+                m = KNeighborsRegressor(k, weights="distance").fit(Z[tr], F[tr])
+                err += float(np.mean(np.sum((m.predict(Z[va]) - F[va]) ** 2, axis=1)))
+            if err < best_err:
+                best, best_err = k, err
+        self.k = best
+        self.sk = KNeighborsRegressor(best, weights="distance").fit(Z, F)
+        self._F = F
+
+    def _predict(self, X: np.ndarray) -> ForcePrediction:
+        Z = self._standardise(X)
+        dist, idx = self.sk.kneighbors(Z)
+        w = 1.0 / np.maximum(dist, 1e-9)
+        w /= w.sum(axis=1, keepdims=True)
+        nb = self._F[idx]
+        mean = np.einsum("nk,nkd->nd", w, nb)
+        var = np.einsum("nk,nkd->nd", w, (nb - mean[:, None, :]) ** 2)
+        return ForcePrediction(mean, np.sqrt(var))
+
+
+def physical_features(X: np.ndarray, ref_px: np.ndarray | None = None) -> np.ndarray:
+    """Physically motivated summary of the marker motion.
+
+    Parameters
+    ----------
+    X : (n, 2N) ndarray
+        Interleaved (dx, dy) per marker [px].
+    ref_px : (N, 2) ndarray, optional
+        Reference marker positions [px]; without them a square-ish layout centred on the mean
+        is not available, so only translation-type features are formed.
+
+    Returns
+    -------
+    (n, m) ndarray: mean dx, dy; mean radial spread, its |.|^(1/2) and |.|^(2/3) (normal force
+    grows like indentation^1.5 while spread grows like the contact radius); divergence and
+    curl estimates; RMS motion.
+    """
+    n, d2 = X.shape
+    D = X.reshape(n, d2 // 2, 2)
+    mean = D.mean(axis=1)
+    rel = D - mean[:, None, :]
+    feats = [mean, np.sqrt((D**2).sum(axis=2).mean(axis=1, keepdims=True))]
+    if ref_px is not None:
+        r = ref_px - ref_px.mean(axis=0)
+        rn = np.linalg.norm(r, axis=1) + 1e-6
+        er = r / rn[:, None]
+        et = np.stack([-er[:, 1], er[:, 0]], axis=1)
+        radial = (rel * er[None]).sum(axis=2).mean(axis=1, keepdims=True)
+        tangential = (rel * et[None]).sum(axis=2).mean(axis=1, keepdims=True)
+        feats += [
+            radial,
+            np.sign(radial) * np.abs(radial) ** 0.5,
+            np.sign(radial) * np.abs(radial) ** (2.0 / 3.0),
+            tangential,
+            radial**2,
+        ]
+    return np.concatenate(feats, axis=1)
+
+
+class RidgeEstimator(_Standardised):
+    """Ridge regression on the raw feature plus ``physical_features``; residual std as the
+    uncertainty.
+
+    Parameters
+    ----------
+    ref_px : (N, 2) ndarray, optional
+        Reference positions of the tracked markers (for the radial/tangential features).
+    alphas : tuple of float
+        Regularisation grid (chosen by efficient leave-one-out, scikit-learn ``RidgeCV``).
+    """
+
+    name = "ridge"
+
+    def __init__(self, ref_px: np.ndarray | None = None, alphas=(0.1, 1.0, 10.0, 100.0)):
+        super().__init__()
+        self.ref_px = None if ref_px is None else np.asarray(ref_px, dtype=float)
+        self.alphas = tuple(alphas)
+
+    def _design(self, X: np.ndarray) -> np.ndarray:
+        return np.concatenate([X, physical_features(X, self.ref_px)], axis=1)
+
+    def _fit(self, X: np.ndarray, F: np.ndarray) -> None:
+        from sklearn.linear_model import RidgeCV
+
+        if self.ref_px is not None and self.ref_px.shape != (X.shape[1] // 2, 2):
+            raise ValueError(f"ref_px must have shape ({X.shape[1] // 2}, 2), got {self.ref_px.shape}")
+        Z = self._standardise_fit(self._design(X))
+        self.sk = RidgeCV(alphas=self.alphas).fit(Z, F)
+        self.resid_std = (self.sk.predict(Z) - F).std(axis=0)
+
+    def _predict(self, X: np.ndarray) -> ForcePrediction:
+        Z = self._standardise(self._design(X))
+        f = self.sk.predict(Z)
+        return ForcePrediction(f, np.broadcast_to(self.resid_std, f.shape).copy())
+
+
+class MlpEstimator(_Standardised):
+    """Ensemble of small MLPs (scikit-learn ``MLPRegressor``) on standardised features.
+
+    Parameters
+    ----------
+    hidden : tuple of int
+        Hidden layer widths.
+    members : int
+        Ensemble size; the spread of the members is the uncertainty (plus the validation
+        residual, so it never collapses to zero).
+    seed : int
+    """
+
+    name = "mlp"
+
+    def __init__(self, hidden: tuple[int, ...] = (128, 64), members: int = 5, seed: int = 0):
+        super().__init__()
+        self.hidden = tuple(hidden)
+        self.members = int(members)
+        self.seed = int(seed)
+
+    def _fit(self, X: np.ndarray, F: np.ndarray) -> None:
+        from sklearn.neural_network import MLPRegressor
+
+        Z = self._standardise_fit(X)
+        self.f_mu, self.f_sigma = F.mean(axis=0), F.std(axis=0) + 1e-6
+        T = (F - self.f_mu) / self.f_sigma
+        self.nets = []
+        for i in range(self.members):
+            net = MLPRegressor(
+                hidden_layer_sizes=self.hidden,
+                alpha=1e-4,
+                learning_rate_init=2e-3,
+                max_iter=300,
+                early_stopping=True,
+                validation_fraction=0.1,
+                n_iter_no_change=15,
+                random_state=self.seed + i,
+            )
+            self.nets.append(net.fit(Z, T))
+        pred = self._members(Z).mean(axis=0)
+        self.resid_std = (pred - F).std(axis=0)
+
+    def _members(self, Z: np.ndarray) -> np.ndarray:
+        return np.stack([n.predict(Z).reshape(len(Z), 3) * self.f_sigma + self.f_mu for n in self.nets])
+
+    def _predict(self, X: np.ndarray) -> ForcePrediction:
+        P = self._members(self._standardise(X))
+        std = np.sqrt(P.var(axis=0) + self.resid_std**2)
+        return ForcePrediction(P.mean(axis=0), std)
+
+
+ESTIMATORS: dict[str, type[ForceEstimator]] = {
+    "knn": KnnEstimator,
+    "knn_weighted": WeightedKnnEstimator,
+    "ridge": RidgeEstimator,
+    "mlp": MlpEstimator,
+}
+
+
+def make_estimator(name: str, **kwargs) -> ForceEstimator:
+    """Build an estimator by name; unknown names list the known ones."""
+    try:
+        cls = ESTIMATORS[name]
+    except KeyError:
+        raise ValueError(f"unknown force estimator {name!r}; known: {', '.join(ESTIMATORS)}") from None
+    return cls(**kwargs)
+
+
+def save_model(
+    estimator: ForceEstimator,
+    path: str | Path,
+    sensor_config: dict,
+    n_markers: int,
+    metadata: dict | None = None,
+) -> None:
+    """Write a fitted estimator with its format version, marker count and sensor config."""
+    if estimator.n_features is None:
+        raise ValueError("cannot save an unfitted estimator")
+    from aerotact import __version__
+
+    blob = {
+        "format": MODEL_FORMAT,
+        "estimator": estimator.name,
+        "n_markers": int(n_markers),
+        "feature": "dx,dy per marker interleaved, px, sensor image frame",
+        "sensor_config": json.loads(json.dumps(sensor_config)),
+        "package_version": __version__,
+        "metadata": metadata or {},
+        "model": estimator,
+    }
+    Path(path).write_bytes(pickle.dumps(blob, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def load_model(path: str | Path) -> tuple[ForceEstimator, dict]:
+    """Read a model written by ``save_model``; return the estimator and its header.
+
+    Raises ValueError when the file is not a force model or has another format version.
+    Only load model files you trust (pickle).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"force model {str(p)!r} does not exist")
+    try:
+        blob = pickle.loads(p.read_bytes())
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure means "not our file"
+        raise ValueError(f"{str(p)!r} is not an aerotact force model ({exc})") from None
+    if not isinstance(blob, dict) or "format" not in blob:
+        raise ValueError(f"{str(p)!r} is not an aerotact force model")
+    if blob["format"] != MODEL_FORMAT:
+        raise ValueError(
+            f"{str(p)!r} has model format {blob['format']!r}; this aerotact reads {MODEL_FORMAT!r} "
+            "(retrain with `aerotact train force`)"
+        )
+    header = {k: v for k, v in blob.items() if k != "model"}
+    return blob["model"], header
