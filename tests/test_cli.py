@@ -15,7 +15,7 @@ def _json(result):
     return json.loads(result.stdout)
 
 
-@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene", "render"])
+@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene", "render", "track", "dataset", "train", "eval"])
 def test_help(verb):
     r = runner.invoke(app, [verb, "--help"])
     assert r.exit_code == 0 and "Usage" in r.output
@@ -96,3 +96,45 @@ def test_render_bad_inputs():
                       (["--shear", "1"], "--shear"), (["--renderer", "povray"], "povray")):
         r = runner.invoke(app, ["render", *args])
         assert r.exit_code == 2 and msg in r.output, r.output
+
+
+def test_force_dataset_train_eval_track(tmp_path):
+    h5 = tmp_path / "f.h5"
+    d = _json(runner.invoke(app, ["dataset", "force", "--train", "60", "--test", "20", "--seed", "2",
+                                  "--out", str(h5), "--json"]))
+    assert d["n_train"] == 60 and d["valid_fraction"] == 1.0
+    model = tmp_path / "knn.force"
+    d = _json(runner.invoke(app, ["train", "force", "--data", str(h5), "--model", "knn", "--out", str(model), "--json"]))
+    assert d["n_train"] == 60
+    d = _json(runner.invoke(app, ["eval", "force", "--model", str(model), "--data", str(h5), "--json"]))
+    assert set(d) >= {"model", "n_train", "n_test", "rmse_n", "rmse_xyz_n", "mae_n", "ms_per_sample"}
+    assert d["model"] == "knn" and d["n_test"] == 20 and d["rmse_n"] > 0 and len(d["rmse_xyz_n"]) == 3
+    r = runner.invoke(app, ["eval", "force", "--data", str(h5)])
+    assert r.exit_code == 2 and "--compare" in r.output
+    r = runner.invoke(app, ["train", "force", "--data", str(h5), "--model", "svm", "--out", str(model)])
+    assert r.exit_code == 2 and "unknown force estimator" in r.output
+
+
+def test_track_folder_json_and_out(tmp_path):
+    import cv2
+    import numpy as np
+
+    from aerotact.sensors.gelsight import GelContact, GelSightModel
+
+    m = GelSightModel(seed=1)
+    rng = np.random.default_rng(0)
+    src = tmp_path / "frames"
+    src.mkdir()
+    cv2.imwrite(str(src / "000.png"), m.reference_frame(rng)[..., ::-1])
+    for k in range(1, 5):
+        img, _ = m.frame(GelContact(normal_force_n=2.0 * k, shear_force_n=(0.5 * k, 0)), rng)
+        cv2.imwrite(str(src / f"{k:03d}.png"), img[..., ::-1])
+    out = tmp_path / "vis"
+    d = _json(runner.invoke(app, ["track", str(src), "--json", "--out", str(out)]))
+    assert d["frames"] == 4 and d["markers_tracked"] == 39 and d["markers_detected"] >= 70
+    assert [f["index"] for f in d["per_frame"]] == [0, 1, 2, 3]
+    assert all(f["valid"] for f in d["per_frame"])
+    assert d["per_frame"][-1]["mean_disp_px"] > d["per_frame"][0]["mean_disp_px"]
+    assert (out / "track.avi").is_file() and (out / "track_00003.png").is_file()
+    r = runner.invoke(app, ["track", str(tmp_path / "nope.avi")])
+    assert r.exit_code == 2 and "neither a folder" in r.output

@@ -302,6 +302,261 @@ def render(
                    f"with contact mechanics {result['ms_per_frame_with_contact_median']:.2f} ms")
 
 
+dataset_app = typer.Typer(no_args_is_help=True, help="Generate datasets (simulated rigs) or import real recordings.")
+train_app = typer.Typer(no_args_is_help=True, help="Train models on a dataset.")
+eval_app = typer.Typer(no_args_is_help=True, help="Evaluate models on a dataset's test split.")
+app.add_typer(dataset_app, name="dataset")
+app.add_typer(train_app, name="train")
+app.add_typer(eval_app, name="eval")
+
+
+def _progress_bar(total: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="sample", file=sys.stderr, dynamic_ncols=True)
+
+
+@dataset_app.command("force")
+def dataset_force(
+    train: int = typer.Option(10_000, "--train", help="Training presses (paper: 10,000)."),
+    test: int = typer.Option(1_300, "--test", help="Test presses (paper: 1,300), disjoint seeds."),
+    seed: int = typer.Option(0, "--seed", help="Dataset seed."),
+    sensor_seed: int = typer.Option(0, "--sensor-seed", help="Which simulated sensor (marker pattern, background)."),
+    workers: int = typer.Option(0, "--workers", help="Processes; 0: 2 when there are over 2,000 presses, else 1."),
+    out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Simulate the paper's tabletop calibration rig through the real image pipeline."""
+    import os
+    import time
+
+    from aerotact.datasets.force import generate_dataset, save_dataset
+
+    try:
+        if train <= 0 or test <= 0:
+            raise _InputError(f"--train and --test must be positive, got {train} and {test}")
+        if workers < 0:
+            raise _InputError(f"--workers must be >= 0, got {workers}")
+        if out.exists() and out.is_dir():
+            raise _InputError(f"--out {str(out)!r} is a folder; give a file name such as force.h5")
+        w = workers or (min(2, os.cpu_count() or 1) if train + test > 2000 else 1)
+        t0 = time.perf_counter()
+        with _progress_bar(train + test, "force dataset") as bar:
+            ds = generate_dataset(train, test, seed, sensor_seed=sensor_seed, progress=bar.update, workers=w)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        save_dataset(ds, out)
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    wall = time.perf_counter() - t0
+    res = {"out": str(out), "n_train": train, "n_test": test, "seed": seed,
+           "valid_fraction": float((ds.train.valid.sum() + ds.test.valid.sum()) / (train + test)),
+           "wall_s": wall, "samples_per_s": (train + test) / wall}
+    if as_json:
+        _emit(res)
+    else:
+        typer.echo(f"wrote {out}: {train} train + {test} test presses in {wall:.1f} s", err=True)
+
+
+@dataset_app.command("force-import")
+def dataset_force_import(
+    frames: Path = typer.Argument(..., help="Folder of frames or a video of your sensor."),
+    labels: Path = typer.Argument(..., help="CSV: frame,t_s,fx_n,fy_n,fz_n[,texture] (docs/datasets.md)."),
+    ref: Optional[Path] = typer.Option(None, "--ref", help="No-contact reference image (default: first frame)."),
+    test_fraction: float = typer.Option(0.115, "--test-fraction", help="Last part of the recording kept for testing."),
+    out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Turn a real recording (frames + force CSV) into a force dataset for `train force`."""
+    import numpy as np
+
+    from aerotact.datasets.force import ForceDataset, ForceSplit, load_recording, save_dataset
+
+    try:
+        if not 0 < test_fraction < 1:
+            raise _InputError(f"--test-fraction must lie in (0, 1), got {test_fraction}")
+        split, ref_px = load_recording(frames, labels, ref)
+        n = len(split)
+        k = int(round(n * (1 - test_fraction)))
+        if k < 1 or k >= n:
+            raise _InputError(f"{n} labelled frames cannot be split with --test-fraction {test_fraction}")
+
+        def part(sl):
+            return ForceSplit(**{f: getattr(split, f)[sl] for f in
+                                 ("features", "forces", "torque_nm", "texture_id", "valid", "true_disp", "t_s")})
+
+        ds = ForceDataset(part(slice(0, k)), part(slice(k, n)), ref_px,
+                          {"source": "real", "frames": str(frames)},
+                          {"source": "real recording", "labels": str(labels), "test_fraction": test_fraction})
+        save_dataset(ds, out)
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    res = {"out": str(out), "n_train": k, "n_test": n - k, "valid_fraction": float(np.mean(split.valid))}
+    if as_json:
+        _emit(res)
+    else:
+        typer.echo(f"wrote {out}: {k} train + {n - k} test frames", err=True)
+
+
+@train_app.command("force")
+def train_force(
+    data: Path = typer.Option(..., "--data", help="Force dataset (HDF5)."),
+    model: str = typer.Option("knn", "--model", help="knn | knn_weighted | ridge | mlp"),
+    out: Path = typer.Option(..., "--out", help="Model file to write."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Fit a force estimator on a dataset's training split (valid frames only)."""
+    import time
+
+    from aerotact.datasets.force import load_dataset
+    from aerotact.perception.evaluate import fit_estimator
+    from aerotact.perception.force import ESTIMATORS, save_model
+
+    try:
+        if model not in ESTIMATORS:
+            raise _InputError(f"unknown force estimator {model!r}; known: {', '.join(ESTIMATORS)}")
+        ds = load_dataset(data)
+        tr = ds.train
+        X, F = tr.features[tr.valid], tr.forces[tr.valid]
+        t0 = time.perf_counter()
+        est = fit_estimator(model, X, F, ds.reference_px)
+        fit_s = time.perf_counter() - t0
+        out.parent.mkdir(parents=True, exist_ok=True)
+        save_model(est, out, ds.sensor_config, n_markers=len(ds.reference_px),
+                   metadata={"data": str(data), "n_train": int(len(X)), "dataset_meta": ds.meta,
+                             "reference_px": ds.reference_px.tolist()})
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    res = {"model": model, "out": str(out), "n_train": int(len(X)), "fit_s": fit_s}
+    if as_json:
+        _emit(res)
+    else:
+        typer.echo(f"trained {model} on {len(X)} presses in {fit_s:.1f} s -> {out}", err=True)
+
+
+@eval_app.command("force")
+def eval_force(
+    data: Path = typer.Option(..., "--data", help="Force dataset (HDF5); its test split is used."),
+    model: Optional[Path] = typer.Option(None, "--model", help="Model file from `train force`."),
+    compare: bool = typer.Option(False, "--compare", help="Train every estimator on the training split and compare them on the test split."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """RMSE of the 3-D force error (and per axis, MAE, single-frame latency) on the test split."""
+    from aerotact.datasets.force import load_dataset
+    from aerotact.perception.evaluate import fit_estimator, force_metrics, single_frame_ms
+    from aerotact.perception.force import ESTIMATORS, load_model
+
+    try:
+        if (model is None) == (not compare):
+            raise _InputError("give --model MODEL, or --compare to train and compare every estimator")
+        ds = load_dataset(data)
+        te, tr = ds.test, ds.train
+        Xt, Ft = te.features[te.valid], te.forces[te.valid]
+        if compare:
+            typer.echo("training and evaluating: " + ", ".join(ESTIMATORS), err=True)
+            rows = {}
+            for name in ESTIMATORS:
+                est = fit_estimator(name, tr.features[tr.valid], tr.forces[tr.valid], ds.reference_px)
+                rows[name] = {"model": name, "n_train": int(tr.valid.sum()), "n_test": int(len(Xt)),
+                              **force_metrics(est.predict(Xt).force, Ft),
+                              "ms_per_sample": single_frame_ms(est, Xt)}
+                typer.echo(f"  {name}: rmse {rows[name]['rmse_n']:.3f} N", err=True)
+            res = {"models": rows, "best": min(rows, key=lambda k: rows[k]["rmse_n"]),
+                   "n_invalid_test": int((~te.valid).sum())}
+        else:
+            est, header = load_model(model)
+            if header["n_markers"] != len(ds.reference_px):
+                raise _InputError(f"model tracks {header['n_markers']} markers, dataset {len(ds.reference_px)}")
+            res = {"model": header["estimator"], "n_train": int(header["metadata"].get("n_train", -1)),
+                   "n_test": int(len(Xt)), **force_metrics(est.predict(Xt).force, Ft),
+                   "ms_per_sample": single_frame_ms(est, Xt), "n_invalid_test": int((~te.valid).sum())}
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    if as_json:
+        _emit(res)
+        return
+    if compare:
+        for name, r in res["models"].items():
+            typer.echo(f"{name:13s} rmse {r['rmse_n']:.3f} N  mae {r['mae_n']:.3f} N  {r['ms_per_sample']:.3f} ms/frame")
+    else:
+        typer.echo(f"{res['model']}: rmse {res['rmse_n']:.3f} N on {res['n_test']} test presses "
+                   f"(per axis {[round(v, 3) for v in res['rmse_xyz_n']]}), {res['ms_per_sample']:.3f} ms/frame")
+
+
+@app.command()
+def track(
+    source: Path = typer.Argument(..., help="Video file or folder of frames; the first frame is the reference unless --ref."),
+    ref: Optional[Path] = typer.Option(None, "--ref", help="No-contact reference image."),
+    markers: int = typer.Option(39, "--markers", help="Markers tracked (the N nearest the centre)."),
+    bgr: bool = typer.Option(False, "--bgr", help="Ignored for files (OpenCV decodes them); kept for symmetry."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for frames with displacement arrows and a video."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Track GelSight markers through a video or a folder of frames."""
+    import time
+
+    import cv2
+    import numpy as np
+
+    from aerotact.datasets.force import read_frames
+    from aerotact.perception.markers import MarkerSource, MarkerTracker
+
+    per_frame, ms = [], []
+    lost = 0
+    try:
+        stream = read_frames(source)
+        tracker = None
+        writer = None
+        if ref is not None:
+            r = cv2.imread(str(ref), cv2.IMREAD_COLOR)
+            if r is None:
+                raise _InputError(f"cannot read reference image {str(ref)!r}")
+            tracker = MarkerTracker(r[..., ::-1].copy(), n_markers=markers)
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+        k = 0
+        for name, img in stream:
+            if tracker is None:
+                tracker = MarkerTracker(img, n_markers=markers)
+                continue
+            if img.shape[:2] != tuple(tracker.shape):
+                raise _InputError(f"frame {name!r} is {img.shape[1]} x {img.shape[0]} px; the reference is "
+                                  f"{tracker.shape[1]} x {tracker.shape[0]}")
+            t0 = time.perf_counter()
+            fld = tracker.update(img)
+            ms.append((time.perf_counter() - t0) * 1e3)
+            lost += int(np.count_nonzero(fld.source >= MarkerSource.INTERPOLATED))
+            d = np.linalg.norm(fld.displacement_px, axis=1)
+            per_frame.append({"index": k, "name": name, "mean_disp_px": float(d.mean()),
+                              "max_disp_px": float(d.max()), "valid": bool(fld.frame_valid)})
+            if out is not None:
+                vis = img[..., ::-1].copy()
+                for p0, p1, src in zip(fld.reference_px, fld.position_px, fld.source):
+                    color = (0, 200, 0) if src == MarkerSource.TRACKED else (0, 0, 255)
+                    a = tuple(int(round(v)) for v in p0)
+                    b = tuple(int(round(v)) for v in p0 + 3.0 * (p1 - p0))
+                    cv2.arrowedLine(vis, a, b, color, 1, cv2.LINE_AA, tipLength=0.25)
+                cv2.imwrite(str(out / f"track_{k:05d}.png"), vis)
+                if writer is None:
+                    writer = cv2.VideoWriter(str(out / "track.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30,
+                                             (vis.shape[1], vis.shape[0]))
+                writer.write(vis)
+            k += 1
+        if tracker is None:
+            raise _InputError(f"{str(source)!r} holds no frames")
+        if writer is not None:
+            writer.release()
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    res = {"frames": len(per_frame), "markers_detected": int(tracker.grid.positions_px.shape[0]),
+           "markers_tracked": tracker.n_markers, "lost_events": lost, "per_frame": per_frame,
+           "ms_per_frame_median": float(np.median(ms)) if ms else None}
+    if as_json:
+        _emit(res)
+        return
+    typer.echo(f"{res['frames']} frames, {res['markers_detected']} markers detected, {res['markers_tracked']} tracked, "
+               f"{lost} lost events, {res['ms_per_frame_median']} ms/frame")
+
+
 def main() -> None:
     app()
 

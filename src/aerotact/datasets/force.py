@@ -1,0 +1,539 @@
+"""Force-calibration data: the paper's tabletop rig in simulation, real recordings, HDF5 I/O.
+
+**Simulated rig** (paper Sec. IV-B: the GelSight beside an F/T sensor, pressed by hand
+against different surfaces). Each sample is one press: a texture from the library, a normal
+force ``U(0, 15)`` N, a shear up to the friction limit ``|Q| <= mu F_n`` in a random
+direction, a small twist below the gross-slip torque, a random contact location (+-2 mm)
+and a small tilt (3 deg std). The press is rendered as the camera sees it while loading
+(half-way, then the full load) and the real perception path runs on the images:
+``MarkerTracker`` against the sensor's no-contact reference -> the 78-dim feature. The label
+is what the rig's F/T sensor reads.
+
+Noise comes only from physical sources: camera noise (in the renderer) and the tracking
+jitter it causes; gel hysteresis and creep (the gel's deformation for a given force varies
+from press to press: a per-press factor on the normal response, std 3 %, and on the shear
+response, std 5 %); the rig's F/T sensor (resolution noise, std 0.01 N, ATI Gamma class) and
+its mounting (a fixed in-plane misalignment of the F/T frame to the gel, std 1 deg per rig).
+
+**Real recordings** (``load_recording``): a folder of frames (PNG/JPEG, sorted by name) or
+a video, and a CSV with one row per frame; see ``docs/datasets.md`` for the format.
+
+**Storage**: HDF5, layout in ``docs/datasets.md``; ``format`` attribute
+``aerotact.force-dataset/1`` is checked on reading.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from aerotact.perception.markers import MarkerTracker
+from aerotact.sensors.gelsight.config import GelSightConfig
+from aerotact.sensors.gelsight.contact import GelContact
+from aerotact.sensors.gelsight.sensor import GelSightModel
+from aerotact.sensors.gelsight.textures import make_texture, sample_patch
+from aerotact.types import TEXTURE_CLASSES
+
+__all__ = [
+    "DATASET_FORMAT",
+    "RigConfig",
+    "ForceSplit",
+    "ForceDataset",
+    "generate_split",
+    "generate_dataset",
+    "save_dataset",
+    "load_dataset",
+    "load_recording",
+]
+
+DATASET_FORMAT = "aerotact.force-dataset/1"
+_TILE_MM = 40.0
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """Parameters of the simulated calibration rig (see the module docstring for sources).
+
+    Attributes
+    ----------
+    max_force_n : float
+        Normal force range ``U(0, max)`` [N].
+    textures : tuple of str
+        Surfaces pressed.
+    centre_range_mm : float
+        Contact location ``U(-r, r)`` per axis [mm].
+    tilt_std_deg : float
+    normal_hysteresis_std, shear_hysteresis_std : float
+        Relative per-press variation of the gel's normal and shear response.
+    ft_noise_n : float
+        F/T sensor noise std per axis [N].
+    mount_yaw_std_deg : float
+        Std of the rig's fixed F/T-to-gel in-plane misalignment [deg].
+    n_markers : int
+        Markers tracked (paper: 39).
+    """
+
+    max_force_n: float = 15.0
+    textures: tuple[str, ...] = TEXTURE_CLASSES[1:]
+    centre_range_mm: float = 2.0
+    tilt_std_deg: float = 3.0
+    normal_hysteresis_std: float = 0.03
+    shear_hysteresis_std: float = 0.05
+    ft_noise_n: float = 0.01
+    mount_yaw_std_deg: float = 1.0
+    n_markers: int = 39
+
+    def __post_init__(self) -> None:
+        if not self.max_force_n > 0:
+            raise ValueError(f"max_force_n={self.max_force_n} must be > 0")
+        bad = [t for t in self.textures if t not in TEXTURE_CLASSES[1:]]
+        if bad or not self.textures:
+            raise ValueError(f"textures {bad or self.textures} not allowed; choose from {TEXTURE_CLASSES[1:]}")
+
+
+@dataclass
+class ForceSplit:
+    """One split of a force dataset (all arrays have n rows).
+
+    Attributes
+    ----------
+    features : (n, 2N) float32     marker feature (dx, dy interleaved) [px]
+    forces : (n, 3) float32        label: force on the gel, sensor frame S [N]
+    torque_nm : (n,) float32       twist about z_S [N m]
+    texture_id : (n,) int8         index in TEXTURE_CLASSES
+    valid : (n,) bool              tracking reported the frame valid
+    true_disp : (n, 2N) float32    true marker displacement (simulation only; NaN for real data)
+    t_s : (n,) float64             capture time (real recordings; NaN for the rig)
+    seed : int
+    """
+
+    features: np.ndarray
+    forces: np.ndarray
+    torque_nm: np.ndarray
+    texture_id: np.ndarray
+    valid: np.ndarray
+    true_disp: np.ndarray
+    t_s: np.ndarray
+    seed: int = -1
+
+    def __len__(self) -> int:
+        return int(self.features.shape[0])
+
+
+@dataclass
+class ForceDataset:
+    """Train and test splits with the sensor they came from.
+
+    Attributes
+    ----------
+    train, test : ForceSplit
+    reference_px : (N, 2) ndarray    reference positions of the tracked markers [px]
+    sensor_config : dict             GelSightConfig (or a description of a real sensor)
+    meta : dict                      generator parameters, seeds, package version, source
+    """
+
+    train: ForceSplit
+    test: ForceSplit
+    reference_px: np.ndarray
+    sensor_config: dict
+    meta: dict = field(default_factory=dict)
+
+
+def _sample_press(rng: np.random.Generator, rig: RigConfig, gel: GelSightConfig, tiles: dict):
+    """Draw one press; return (GelContact at full load, label force, torque, texture id)."""
+    tex = rig.textures[int(rng.integers(len(rig.textures)))]
+    fn = float(rng.uniform(0.0, rig.max_force_n))
+    mu = gel.friction_coefficient
+    q = mu * fn * float(rng.uniform(0.0, 1.0))
+    ang = float(rng.uniform(-math.pi, math.pi))
+    qx, qy = q * math.cos(ang), q * math.sin(ang)
+    # Gross-slip torque of a Hertz contact is (3 pi / 16) mu P a; stay below half of it.
+    a_mm = float(gel.contact_radius_m(gel.indentation_m(fn))) * 1e3
+    tz = float(rng.uniform(-0.5, 0.5)) * (3 * math.pi / 16) * mu * fn * a_mm * 1e-3
+    centre = tuple(float(c) for c in rng.uniform(-rig.centre_range_mm, rig.centre_range_mm, 2))
+    tilt = tuple(float(t) for t in np.radians(rng.normal(0.0, rig.tilt_std_deg, 2)))
+    tile = tiles[tex]
+    patch = sample_patch(
+        tile,
+        gel.pixel_pitch_mm,
+        tuple(float(c) for c in rng.uniform(0, _TILE_MM, 2)),
+        float(rng.uniform(-math.pi, math.pi)),
+        gel.shape,
+        gel.pixel_pitch_mm,
+    )
+    # Hysteresis / creep: the gel responds to a slightly different effective load.
+    kn = max(0.0, 1.0 + rig.normal_hysteresis_std * float(rng.normal()))
+    kt = 1.0 + rig.shear_hysteresis_std * float(rng.normal())
+    contact = GelContact(
+        normal_force_n=min(fn * kn, gel.max_force_n),
+        shear_force_n=(qx * kt, qy * kt),
+        torque_nm=tz * kt,
+        centre_mm=centre,
+        texture_mm=patch,
+        tilt_rad=tilt,
+    )
+    label = np.array([qx, qy, -fn])
+    return contact, label, tz, TEXTURE_CLASSES.index(tex)
+
+
+def _half(c: GelContact) -> GelContact:
+    return GelContact(
+        normal_force_n=0.5 * c.normal_force_n,
+        shear_force_n=(0.5 * c.shear_force_n[0], 0.5 * c.shear_force_n[1]),
+        torque_nm=0.5 * c.torque_nm,
+        centre_mm=c.centre_mm,
+        texture_mm=c.texture_mm,
+        tilt_rad=c.tilt_rad,
+    )
+
+
+class _Rig:
+    """Everything one process needs to simulate presses of one rig (built once per process)."""
+
+    def __init__(self, rig: RigConfig, gel: GelSightConfig, sensor_seed: int):
+        self.rig, self.gel = rig, gel
+        self.model = GelSightModel(gel, seed=sensor_seed)
+        sensor_rng = np.random.default_rng([sensor_seed, 99])
+        self.tracker = MarkerTracker(self.model.reference_frame(sensor_rng), n_markers=rig.n_markers)
+        self.sel = _selected_truth_index(self.model, self.tracker)
+        mount = math.radians(rig.mount_yaw_std_deg) * float(np.random.default_rng([sensor_seed, 7]).normal())
+        self.cm, self.sm = math.cos(mount), math.sin(mount)
+        self.tiles = {
+            t: make_texture(t, np.random.default_rng([sensor_seed, 11, TEXTURE_CLASSES.index(t)]),
+                            size_mm=_TILE_MM, pitch_mm=gel.pixel_pitch_mm)
+            for t in rig.textures
+        }
+
+    def press(self, ss: np.random.SeedSequence):
+        """One press -> (feature, valid, label, torque, texture id, true displacement)."""
+        rng = np.random.default_rng(ss)
+        contact, label, tz, tid = _sample_press(rng, self.rig, self.gel, self.tiles)
+        self.tracker.reset()
+        img_half, _ = self.model.frame(_half(contact), rng)
+        self.tracker.update(img_half)
+        img, truth = self.model.frame(contact, rng)
+        fld = self.tracker.update(img)
+        # The F/T frame is misaligned with the gel by the mount yaw; it adds its own noise.
+        fx, fy, fz = label
+        label = np.array([self.cm * fx - self.sm * fy, self.sm * fx + self.cm * fy, fz])
+        label += rng.normal(0.0, self.rig.ft_noise_n, 3)
+        true = truth.marker_displacement_px[self.sel].reshape(-1)
+        return fld.feature(), fld.frame_valid, label, tz, tid, true
+
+
+_RIGS: dict = {}
+
+
+def _rig(rig: RigConfig, gel: GelSightConfig, sensor_seed: int) -> _Rig:
+    key = (repr(rig), gel.model_dump_json(), sensor_seed)
+    if key not in _RIGS:
+        _RIGS.clear()
+        _RIGS[key] = _Rig(rig, gel, sensor_seed)
+    return _RIGS[key]
+
+
+def _chunk(args):
+    rig, gel, sensor_seed, seed, lo, hi, n = args
+    r = _rig(rig, gel, sensor_seed)
+    seqs = np.random.SeedSequence([int(seed), 1]).spawn(n)[lo:hi]
+    return lo, [r.press(ss) for ss in seqs]
+
+
+def generate_split(
+    n: int,
+    seed: int,
+    rig: RigConfig | None = None,
+    gel: GelSightConfig | None = None,
+    sensor_seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+    workers: int = 1,
+) -> tuple[ForceSplit, np.ndarray]:
+    """Simulate ``n`` rig presses through the real image pipeline.
+
+    Parameters
+    ----------
+    n : int
+        Samples (> 0).
+    seed : int
+        Seed of the presses (use different seeds for train and test). Sample ``i`` depends only
+        on ``seed`` and ``i``, not on ``workers``.
+    rig : RigConfig
+    gel : GelSightConfig
+    sensor_seed : int
+        The sensor instance (marker pattern, background): the same for all splits of a rig.
+    progress : callable(k)
+        Called with the number of samples just finished.
+    workers : int
+        Processes (each builds its own sensor once, about 1.5 s).
+
+    Returns
+    -------
+    ForceSplit, and the reference positions (N, 2) of the tracked markers [px].
+    """
+    if not isinstance(n, (int, np.integer)) or n <= 0:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    rig = rig or RigConfig()
+    gel = gel or GelSightConfig()
+    d = 2 * rig.n_markers
+    out = ForceSplit(
+        features=np.zeros((n, d), np.float32),
+        forces=np.zeros((n, 3), np.float32),
+        torque_nm=np.zeros(n, np.float32),
+        texture_id=np.zeros(n, np.int8),
+        valid=np.zeros(n, bool),
+        true_disp=np.zeros((n, d), np.float32),
+        t_s=np.full(n, np.nan),
+        seed=int(seed),
+    )
+    step = 50 if workers == 1 else max(25, min(250, n // (4 * workers) + 1))
+    jobs = [(rig, gel, sensor_seed, seed, lo, min(n, lo + step), n) for lo in range(0, n, step)]
+
+    def put(lo, rows):
+        for j, (feat, ok, label, tz, tid, true) in enumerate(rows):
+            i = lo + j
+            out.features[i], out.valid[i], out.forces[i] = feat, ok, label
+            out.torque_nm[i], out.texture_id[i], out.true_disp[i] = tz, tid, true
+        if progress is not None:
+            progress(len(rows))
+
+    if workers == 1:
+        for job in jobs:
+            put(*_chunk(job))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+            for lo, rows in ex.map(_chunk, jobs):
+                put(lo, rows)
+    ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
+    return out, ref
+
+
+def _selected_truth_index(model: GelSightModel, tracker: MarkerTracker) -> np.ndarray:
+    """For each tracked marker, the index of the simulator's marker it is (nearest)."""
+    ref = model.markers.reference_px
+    d = np.linalg.norm(ref[None, :, :] - tracker.reference_px[:, None, :], axis=2)
+    return np.argmin(d, axis=1)
+
+
+def generate_dataset(
+    n_train: int = 10_000,
+    n_test: int = 1_300,
+    seed: int = 0,
+    rig: RigConfig | None = None,
+    gel: GelSightConfig | None = None,
+    sensor_seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+    workers: int = 1,
+) -> ForceDataset:
+    """Train and test splits with disjoint press seeds (``[seed, 0]`` and ``[seed, 1]``),
+    from one simulated sensor (the paper's sizes by default)."""
+    from aerotact import __version__
+
+    rig = rig or RigConfig()
+    gel = gel or GelSightConfig()
+    train, ref = generate_split(n_train, seed * 2, rig, gel, sensor_seed, progress, workers)
+    test, _ = generate_split(n_test, seed * 2 + 1, rig, gel, sensor_seed, progress, workers)
+    meta = {
+        "source": "simulated tabletop rig",
+        "rig": {k: (list(v) if isinstance(v, tuple) else v) for k, v in rig.__dict__.items()},
+        "seed": seed,
+        "train_seed": train.seed,
+        "test_seed": test.seed,
+        "sensor_seed": sensor_seed,
+        "package_version": __version__,
+    }
+    return ForceDataset(train, test, ref, gel.model_dump(mode="json"), meta)
+
+
+_SPLIT_FIELDS = ("features", "forces", "torque_nm", "texture_id", "valid", "true_disp", "t_s")
+
+
+def save_dataset(ds: ForceDataset, path: str | Path) -> None:
+    """Write an HDF5 file (layout in docs/datasets.md)."""
+    import h5py
+
+    with h5py.File(Path(path), "w") as f:
+        f.attrs["format"] = DATASET_FORMAT
+        f.attrs["sensor_config"] = json.dumps(ds.sensor_config)
+        f.attrs["meta"] = json.dumps(ds.meta)
+        f.attrs["n_markers"] = int(ds.reference_px.shape[0])
+        f.create_dataset("reference_px", data=ds.reference_px)
+        for name in ("train", "test"):
+            sp: ForceSplit = getattr(ds, name)
+            g = f.create_group(name)
+            g.attrs["seed"] = sp.seed
+            for k in _SPLIT_FIELDS:
+                g.create_dataset(k, data=getattr(sp, k), compression="gzip", compression_opts=4)
+
+
+def load_dataset(path: str | Path) -> ForceDataset:
+    """Read a dataset written by ``save_dataset``; check its format version."""
+    import h5py
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"dataset {str(p)!r} does not exist")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as exc:
+        raise ValueError(f"{str(p)!r} is not an HDF5 file ({exc})") from None
+    with f:
+        fmt = f.attrs.get("format")
+        if fmt != DATASET_FORMAT:
+            raise ValueError(
+                f"{str(p)!r} has dataset format {fmt!r}; this aerotact reads {DATASET_FORMAT!r} "
+                "(regenerate it with `aerotact dataset force`)"
+            )
+        splits = {}
+        for name in ("train", "test"):
+            g = f[name]
+            splits[name] = ForceSplit(**{k: g[k][()] for k in _SPLIT_FIELDS}, seed=int(g.attrs["seed"]))
+        return ForceDataset(
+            splits["train"],
+            splits["test"],
+            f["reference_px"][()],
+            json.loads(f.attrs["sensor_config"]),
+            json.loads(f.attrs["meta"]),
+        )
+
+
+# ------------------------------------------------------------------ real recordings
+
+_IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+def _read_frames(source: Path):
+    """Yield (name, RGB uint8 frame) from a folder of images (sorted by name) or a video."""
+    import cv2
+
+    if source.is_dir():
+        files = sorted(p for p in source.iterdir() if p.suffix.lower() in _IMAGE_EXT)
+        if not files:
+            raise ValueError(f"folder {str(source)!r} holds no images ({', '.join(_IMAGE_EXT)})")
+        for p in files:
+            img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+            if img is None:
+                raise ValueError(f"cannot read image {str(p)!r}")
+            yield p.name, img[..., ::-1].copy()
+        return
+    if not source.is_file():
+        raise ValueError(f"{str(source)!r} is neither a folder of frames nor a video file")
+    cap = cv2.VideoCapture(str(source))
+    if not cap.isOpened():
+        raise ValueError(f"cannot open video {str(source)!r}")
+    k = 0
+    try:
+        while True:
+            ok, img = cap.read()
+            if not ok:
+                break
+            yield str(k), img[..., ::-1].copy()
+            k += 1
+    finally:
+        cap.release()
+    if k == 0:
+        raise ValueError(f"video {str(source)!r} has no readable frames")
+
+
+def read_frames(source: str | Path):
+    """Frames of a folder or video as (name, RGB uint8 array); see ``_read_frames``."""
+    return _read_frames(Path(source))
+
+
+def load_recording(
+    frames: str | Path,
+    labels_csv: str | Path,
+    reference: str | Path | None = None,
+    n_markers: int = 39,
+) -> tuple[ForceSplit, np.ndarray]:
+    """Track a real recording and pair it with its force labels.
+
+    Parameters
+    ----------
+    frames : path
+        A folder of frames (sorted by file name) or a video file.
+    labels_csv : path
+        CSV with a header and one row per frame: ``frame`` (file name, or index for a video),
+        ``t_s``, ``fx_n``, ``fy_n``, ``fz_n`` (force on the gel in the sensor frame: x right,
+        y down the image, z out of the gel; pressing gives negative ``fz_n``), optional
+        ``texture`` (a name of ``TEXTURE_CLASSES``).
+    reference : path, optional
+        No-contact image; default: the first frame.
+    n_markers : int
+
+    Returns
+    -------
+    ForceSplit of the labelled frames (in recording order) and the reference positions.
+    """
+    import cv2
+
+    rows = {}
+    with open(labels_csv, newline="") as fh:
+        reader = csv.DictReader(fh)
+        need = {"frame", "t_s", "fx_n", "fy_n", "fz_n"}
+        if reader.fieldnames is None or not need <= set(reader.fieldnames):
+            raise ValueError(
+                f"{str(labels_csv)!r} must have the columns {sorted(need)} (optional: texture), "
+                f"got {reader.fieldnames}"
+            )
+        for line, r in enumerate(reader, start=2):
+            try:
+                vals = [float(r[k]) for k in ("t_s", "fx_n", "fy_n", "fz_n")]
+            except ValueError:
+                raise ValueError(f"{str(labels_csv)!r} line {line}: non-numeric value in {r}") from None
+            if not all(map(math.isfinite, vals)):
+                raise ValueError(f"{str(labels_csv)!r} line {line}: NaN or inf in {r}")
+            tex = r.get("texture") or "none"
+            if tex not in TEXTURE_CLASSES:
+                raise ValueError(f"{str(labels_csv)!r} line {line}: unknown texture {tex!r}")
+            rows[r["frame"]] = (vals, TEXTURE_CLASSES.index(tex))
+    stream = _read_frames(Path(frames))
+    tracker = None
+    if reference is not None:
+        ref = cv2.imread(str(reference), cv2.IMREAD_COLOR)
+        if ref is None:
+            raise ValueError(f"cannot read reference image {str(reference)!r}")
+        tracker = MarkerTracker(ref[..., ::-1].copy(), n_markers=n_markers)
+    feats, forces, tex_ids, valid, ts = [], [], [], [], []
+    for name, img in stream:
+        if tracker is None:
+            tracker = MarkerTracker(img, n_markers=n_markers)
+            continue
+        if img.shape[:2] != tuple(tracker.shape):
+            raise ValueError(
+                f"frame {name!r} is {img.shape[1]} x {img.shape[0]} px; the reference is "
+                f"{tracker.shape[1]} x {tracker.shape[0]}"
+            )
+        fld = tracker.update(img)
+        key = name if name in rows else Path(name).stem
+        if key not in rows:
+            continue
+        (t, fx, fy, fz), tid = rows[key]
+        feats.append(fld.feature())
+        forces.append((fx, fy, fz))
+        tex_ids.append(tid)
+        valid.append(fld.frame_valid)
+        ts.append(t)
+    if not feats:
+        raise ValueError(f"no frame of {str(frames)!r} matches a row of {str(labels_csv)!r}")
+    n = len(feats)
+    split = ForceSplit(
+        features=np.asarray(feats, np.float32),
+        forces=np.asarray(forces, np.float32),
+        torque_nm=np.full(n, np.nan, np.float32),
+        texture_id=np.asarray(tex_ids, np.int8),
+        valid=np.asarray(valid, bool),
+        true_disp=np.full((n, 2 * n_markers), np.nan, np.float32),
+        t_s=np.asarray(ts, float),
+    )
+    return split, tracker.reference_px.copy()

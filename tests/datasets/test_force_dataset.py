@@ -1,0 +1,113 @@
+import csv
+
+import cv2
+import h5py
+import numpy as np
+import pytest
+
+from aerotact.datasets.force import (
+    generate_dataset,
+    generate_split,
+    load_dataset,
+    load_recording,
+    save_dataset,
+)
+from aerotact.sensors.gelsight import GelContact, GelSightModel
+
+
+@pytest.fixture(scope="module")
+def small():
+    return generate_dataset(n_train=40, n_test=15, seed=3)
+
+
+def test_rig_samples_are_physical_and_tracked_accurately(small):
+    tr = small.train
+    assert tr.features.shape == (40, 78) and tr.forces.shape == (40, 3)
+    assert np.all(tr.valid)
+    assert np.all(tr.forces[:, 2] <= 0.05) and np.all(tr.forces[:, 2] >= -15.1)
+    # shear within the friction cone (mu = 1), up to F/T noise and hysteresis
+    assert np.all(np.hypot(tr.forces[:, 0], tr.forces[:, 1]) <= -tr.forces[:, 2] * 1.0 + 0.05)
+    err = np.linalg.norm((tr.features - tr.true_disp).reshape(40, 39, 2), axis=2)
+    assert np.median(err) <= 0.2
+    assert small.reference_px.shape == (39, 2)
+
+
+def test_splits_have_disjoint_seeds_and_are_deterministic(small):
+    assert small.train.seed != small.test.seed
+    again, _ = generate_split(15, small.test.seed)
+    np.testing.assert_array_equal(again.features, small.test.features)
+    assert not np.allclose(small.train.forces[:15], small.test.forces)
+
+
+def test_hdf5_round_trip_and_version_check(small, tmp_path):
+    p = tmp_path / "f.h5"
+    save_dataset(small, p)
+    back = load_dataset(p)
+    np.testing.assert_array_equal(back.train.features, small.train.features)
+    np.testing.assert_array_equal(back.test.texture_id, small.test.texture_id)
+    assert back.meta["train_seed"] == small.train.seed
+    assert back.sensor_config["pixel_pitch_mm"] == pytest.approx(0.055)
+    with h5py.File(p, "a") as f:
+        f.attrs["format"] = "aerotact.force-dataset/0"
+    with pytest.raises(ValueError, match="dataset format"):
+        load_dataset(p)
+    with pytest.raises(ValueError, match="does not exist"):
+        load_dataset(tmp_path / "nope.h5")
+
+
+def _recording(tmp_path, video: bool):
+    m = GelSightModel(seed=4)
+    rng = np.random.default_rng(0)
+    frames = [m.reference_frame(rng)]
+    forces = [(0.0, 0.0, 0.0)]
+    for k in range(1, 8):
+        f = 1.5 * k
+        img, _ = m.frame(GelContact(normal_force_n=f, shear_force_n=(0.2 * f, 0.0)), rng)
+        frames.append(img)
+        forces.append((0.2 * f, 0.0, -f))
+    rows = [{"frame": (str(i) if video else f"f{i:03d}.png"), "t_s": i / 30, "fx_n": fx, "fy_n": fy,
+             "fz_n": fz, "texture": "flat"} for i, (fx, fy, fz) in enumerate(forces)]
+    if video:
+        src = tmp_path / "rec.avi"
+        vw = cv2.VideoWriter(str(src), cv2.VideoWriter_fourcc(*"MJPG"), 30, (320, 240))
+        for im in frames:
+            vw.write(im[..., ::-1])
+        vw.release()
+    else:
+        src = tmp_path / "frames"
+        src.mkdir()
+        for i, im in enumerate(frames):
+            cv2.imwrite(str(src / f"f{i:03d}.png"), im[..., ::-1])
+    lab = tmp_path / "labels.csv"
+    with open(lab, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return src, lab
+
+
+@pytest.mark.parametrize("video", [False, True])
+def test_real_recording_loader(tmp_path, video):
+    src, lab = _recording(tmp_path, video)
+    split, ref = load_recording(src, lab)
+    assert len(split) == 7  # the first frame is the reference
+    assert np.all(split.valid) and ref.shape == (39, 2)
+    mean_dx = split.features[:, 0::2].mean(axis=1)
+    assert np.all(np.diff(mean_dx) > 0)  # growing shear along +x moves the markers along +x
+    np.testing.assert_allclose(split.forces[-1], [2.1, 0.0, -10.5], atol=1e-5)
+
+
+def test_recording_errors(tmp_path):
+    src, lab = _recording(tmp_path, False)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("frame,t_s,fx_n\nf001.png,0,1\n")
+    with pytest.raises(ValueError, match="must have the columns"):
+        load_recording(src, bad)
+    bad.write_text("frame,t_s,fx_n,fy_n,fz_n\nf001.png,0,1,nan,2\n")
+    with pytest.raises(ValueError, match="NaN"):
+        load_recording(src, bad)
+    with pytest.raises(ValueError, match="neither a folder"):
+        load_recording(tmp_path / "missing", lab)
+    (tmp_path / "broken.avi").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="cannot open video|no readable frames"):
+        load_recording(tmp_path / "broken.avi", lab)
