@@ -323,6 +323,7 @@ def dataset_force(
     seed: int = typer.Option(0, "--seed", help="Dataset seed."),
     sensor_seed: int = typer.Option(0, "--sensor-seed", help="Which simulated sensor (marker pattern, background)."),
     workers: int = typer.Option(0, "--workers", help="Processes; 0: 2 when there are over 2,000 presses, else 1."),
+    max_shear_fraction: float = typer.Option(1.0, "--max-shear-fraction", help="Shear up to this fraction of the friction limit."),
     out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
@@ -339,10 +340,14 @@ def dataset_force(
             raise _InputError(f"--workers must be >= 0, got {workers}")
         if out.exists() and out.is_dir():
             raise _InputError(f"--out {str(out)!r} is a folder; give a file name such as force.h5")
+        from aerotact.datasets.force import RigConfig
+
+        rig = RigConfig(max_shear_fraction=max_shear_fraction)
         w = workers or (min(2, os.cpu_count() or 1) if train + test > 2000 else 1)
         t0 = time.perf_counter()
         with _progress_bar(train + test, "force dataset") as bar:
-            ds = generate_dataset(train, test, seed, sensor_seed=sensor_seed, progress=bar.update, workers=w)
+            ds = generate_dataset(train, test, seed, rig=rig, sensor_seed=sensor_seed, progress=bar.update,
+                                  workers=w)
         out.parent.mkdir(parents=True, exist_ok=True)
         save_dataset(ds, out)
     except (ValueError, _InputError) as exc:

@@ -64,6 +64,8 @@ class RigConfig:
     ----------
     max_force_n : float
         Normal force range ``U(0, max)`` [N].
+    max_shear_fraction : float
+        Shear magnitude ``U(0, f) mu F_n``: 1 reaches the friction limit.
     textures : tuple of str
         Surfaces pressed.
     centre_range_mm : float
@@ -80,6 +82,7 @@ class RigConfig:
     """
 
     max_force_n: float = 15.0
+    max_shear_fraction: float = 1.0
     textures: tuple[str, ...] = TEXTURE_CLASSES[1:]
     centre_range_mm: float = 2.0
     tilt_std_deg: float = 3.0
@@ -92,6 +95,8 @@ class RigConfig:
     def __post_init__(self) -> None:
         if not self.max_force_n > 0:
             raise ValueError(f"max_force_n={self.max_force_n} must be > 0")
+        if not 0 <= self.max_shear_fraction <= 1:
+            raise ValueError(f"max_shear_fraction={self.max_shear_fraction} must lie in [0, 1]")
         bad = [t for t in self.textures if t not in TEXTURE_CLASSES[1:]]
         if bad or not self.textures:
             raise ValueError(f"textures {bad or self.textures} not allowed; choose from {TEXTURE_CLASSES[1:]}")
@@ -150,7 +155,7 @@ def _sample_press(rng: np.random.Generator, rig: RigConfig, gel: GelSightConfig,
     tex = rig.textures[int(rng.integers(len(rig.textures)))]
     fn = float(rng.uniform(0.0, rig.max_force_n))
     mu = gel.friction_coefficient
-    q = mu * fn * float(rng.uniform(0.0, 1.0))
+    q = mu * fn * float(rng.uniform(0.0, rig.max_shear_fraction))
     ang = float(rng.uniform(-math.pi, math.pi))
     qx, qy = q * math.cos(ang), q * math.sin(ang)
     # Gross-slip torque of a Hertz contact is (3 pi / 16) mu P a; stay below half of it.

@@ -105,8 +105,7 @@ def test_taxim_entry_names_the_extra(config: GelSightConfig) -> None:
         with pytest.raises(ImportError, match=r"pip install aerotact\[taxim\]"):
             make_renderer("taxim", config)
     else:
-        with pytest.raises(NotImplementedError):
-            make_renderer("taxim", config)
+        assert isinstance(make_renderer("taxim", config), Renderer)
 
 
 def test_same_seed_same_sensor() -> None:

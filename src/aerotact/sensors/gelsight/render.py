@@ -33,8 +33,8 @@ Renderers
   precomputed, seeded noise bank: cheap and statistically white within a frame), rounded
   and saturated to uint8.
 
-``"taxim"``: reserved for the Taxim optical model with real GelSight calibrations
-(``pip install aerotact[taxim]``); not implemented here.
+``"taxim"`` (:mod:`~aerotact.sensors.gelsight.taxim_renderer`): Taxim's calibrated optics of a
+real GelSight with the same marker overlay; ``pip install aerotact[taxim]``.
 """
 
 from __future__ import annotations
@@ -292,13 +292,23 @@ class FastRenderer:
 
 
 def _make_taxim(config: GelSightConfig, seed: int = 0, **kwargs: object) -> Renderer:
+    """Build a :class:`~aerotact.sensors.gelsight.taxim_renderer.TaximRenderer`.
+
+    Keywords: ``marker_radius_px``, ``calibration`` ("gelsight" or "gelsight_mini"),
+    ``shadow``, ``device``. Raises ImportError naming ``pip install aerotact[taxim]``
+    without the optional packages ``taxim`` and ``jax``.
+    """
     try:
+        import jax  # noqa: F401
         import taxim  # noqa: F401
     except ImportError as exc:
         raise ImportError(
-            "the 'taxim' GelSight renderer needs the optional package 'taxim': pip install aerotact[taxim]"
+            "the 'taxim' GelSight renderer needs the optional packages 'taxim' and 'jax': "
+            "pip install aerotact[taxim]"
         ) from exc
-    raise NotImplementedError("the 'taxim' renderer is reserved but not implemented yet; use 'fast'")
+    from aerotact.sensors.gelsight.taxim_renderer import TaximRenderer
+
+    return TaximRenderer(config, seed=seed, **kwargs)  # type: ignore[arg-type]
 
 
 def _make_fast(config: GelSightConfig, seed: int = 0, **kwargs: object) -> Renderer:
