@@ -52,6 +52,24 @@ class RigidBodyModel:
         return np.concatenate([self.m * self.g * R_W_B[2], np.zeros(3)])
 
     def linearize(self, state: VehicleState, tau: np.ndarray) -> np.ndarray:
-        """Feedback linearization ``tau' = C v + G + tau`` (body wrench to allocate)."""
-        V_B = state.R.T @ state.v
-        return self.coriolis(V_B, state.omega) + self.gravity_wrench(state.R) + tau
+        """Feedback linearization ``tau' = C v + G + tau`` (body wrench to allocate).
+
+        Same as ``coriolis(R^T v, omega) + gravity_wrench(R) + tau``, written out in scalars
+        because it runs on every controller tick.
+        """
+        R = state.R
+        vx, vy, vz = R.T @ state.v
+        wx, wy, wz = state.omega
+        hx, hy, hz = self.J @ state.omega
+        m, mg = self.m, self.m * self.g
+        gx, gy, gz = R[2]
+        return np.array(
+            [
+                m * (wy * vz - wz * vy) + mg * gx,
+                m * (wz * vx - wx * vz) + mg * gy,
+                m * (wx * vy - wy * vx) + mg * gz,
+                wy * hz - wz * hy,
+                wz * hx - wx * hz,
+                wx * hy - wy * hx,
+            ]
+        ) + tau

@@ -121,6 +121,16 @@ class Trajectory:
         self.end_time = t
         self._starts = [s.t0 for s in self._segs]
         self._hold_times = [h[0] for h in self._holds]
+        # Holding setpoints are constant: build their arrays once (read-only, shared).
+        z = np.zeros(3)
+        z.flags.writeable = False
+        self._hold_sp = []
+        for _, hp, he in self._holds:
+            P, R = hp.copy(), rpy_to_R(*he)
+            P.flags.writeable = False
+            R.flags.writeable = False
+            self._hold_sp.append((P, R))
+        self._zero = z
 
     def sample(self, t: float) -> Setpoint:
         """The reference at time ``t`` [s]."""
@@ -141,6 +151,6 @@ class Trajectory:
                 return Setpoint(t, s.p0 + sv * dp, sd * dp, sdd * dp, R, om)
         # Holding: the latest target reached by time t.
         j = bisect.bisect_right(self._hold_times, t) - 1
-        _, p, e = self._holds[max(j, 0)]
-        z = np.zeros(3)
-        return Setpoint(t, p.copy(), z, z.copy(), rpy_to_R(*e), z.copy())
+        P, R = self._hold_sp[max(j, 0)]
+        z = self._zero
+        return Setpoint(t, P, z, z, R, z)

@@ -78,8 +78,12 @@ class StateEstimator:
         self.R = self.R @ expm_so3(imu.gyro * dt)
         self.omega = imu.gyro
         self.t = imu.t
-        F = self._F
-        self.P = F @ self.P @ F.T + self._Q
+        # P = F P F^T + Q with F = [[1, dt], [0, 1]], written out (2x2, per tick)
+        (a, b), (_, d) = self.P
+        Q = self._Q
+        p00 = a + 2 * dt * b + dt * dt * d + Q[0, 0]
+        p01 = b + dt * d + Q[0, 1]
+        self.P = np.array([[p00, p01], [p01, d + Q[1, 1]]])
         self._hist.append((imu.t, self.p, self.v, self.R))
 
     def correct(self, z: MocapSample) -> None:
