@@ -1,0 +1,94 @@
+import numpy as np
+import pytest
+
+from aerotact.estimation.fusion import ContactForceFilter, FusionConfig
+from aerotact.estimation.kalman import KalmanFilter
+
+
+def test_kf_random_walk_reaches_closed_form_steady_state():
+    Q, R = 0.04, 1.0
+    kf = KalmanFilter([0.0], [[10.0]])
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        kf.predict([[1.0]], [[Q]])
+        kf.update([rng.normal()], [[1.0]], [[R]])
+    # prior variance M = P + Q solves M = M R / (M + R) + Q  =>  M^2 - Q M - Q R = 0
+    M = (Q + np.sqrt(Q * Q + 4 * Q * R)) / 2
+    assert kf.P[0, 0] == pytest.approx(M * R / (M + R), rel=1e-9)
+
+
+def test_kf_joseph_update_keeps_covariance_symmetric_psd():
+    rng = np.random.default_rng(1)
+    kf = KalmanFilter(np.zeros(4), np.eye(4))
+    for _ in range(100):
+        F = np.eye(4) + 0.01 * rng.normal(size=(4, 4))
+        kf.predict(F, 1e-4 * np.eye(4))
+        H = rng.normal(size=(2, 4))
+        kf.update(rng.normal(size=2), H, 1e-6 * np.eye(2))
+    assert np.allclose(kf.P, kf.P.T)
+    assert np.all(np.linalg.eigvalsh(kf.P) >= -1e-12)
+    with pytest.raises(ValueError, match="not finite"):
+        kf.update([np.nan, 0.0], np.eye(2, 4), np.eye(2))
+
+
+def test_fusion_of_two_sensors_is_inverse_variance_weighting():
+    cfg = FusionConfig(q_force_n_sqrt_s=0.0, sigma_ft_n=0.5, sigma_tac_n=(1.0, 1.0, 1.0))
+    f = ContactForceFilter(cfg)
+    f.kf.P = 1e9 * np.eye(3)  # diffuse prior
+    f.update_ft(0.0, np.array([1.0, 2.0, -5.0]))
+    f.update_tactile(0.0, 0.0, np.array([2.0, 0.0, -6.0]))
+    w = (1 / 0.25) / (1 / 0.25 + 1 / 1.0)
+    np.testing.assert_allclose(f.estimate(), w * np.array([1, 2, -5.0]) + (1 - w) * np.array([2, 0, -6.0]), atol=1e-6)
+    np.testing.assert_allclose(f.force_std, np.sqrt(1 / (1 / 0.25 + 1.0)), rtol=1e-6)
+
+
+def test_late_tactile_frames_are_fused_at_their_capture_time():
+    rng = np.random.default_rng(2)
+    cfg = FusionConfig()
+    ft = [(k / 300, rng.normal(size=3) - [0, 0, 5]) for k in range(1, 301)]
+    tac = [(k / 30, rng.normal(size=3) - [0, 0, 5]) for k in range(1, 30)]
+    # In time order (the reference): every measurement applied at its own time.
+    ref = ContactForceFilter(cfg)
+    events = sorted([(t, 0, z) for t, z in ft] + [(t, 1, z) for t, z in tac], key=lambda e: (e[0], e[1]))
+    for t, kind, z in events:
+        if kind == 0:
+            ref.update_ft(t, z)
+        else:
+            ref.update_tactile(t, t, z)
+    # As they arrive: tactile one frame (1/30 s) late.
+    late = ContactForceFilter(cfg)
+    arrivals = sorted([(t, 0, t, z) for t, z in ft] + [(t + 1 / 30, 1, t, z) for t, z in tac],
+                      key=lambda e: (e[0], e[1]))
+    for t_arr, kind, t_cap, z in arrivals:
+        if kind == 0:
+            late.update_ft(t_arr, z)
+        else:
+            late.update_tactile(t_cap, t_arr, z)
+    np.testing.assert_allclose(late.estimate(), ref.estimate(), atol=1e-9)
+    np.testing.assert_allclose(late.kf.P, ref.kf.P, atol=1e-12)
+    assert late.late_tactile == len(tac)
+
+
+def test_nonfinite_measurements_are_skipped_and_counted():
+    f = ContactForceFilter(FusionConfig())
+    f.update_ft(0.01, np.array([np.nan, 0, 0]))
+    f.update_tactile(0.0, 0.02, None)
+    assert f.skipped == {"ft": 1, "tactile": 1} and f.updates == {"ft": 0, "tactile": 0}
+
+
+def test_tactile_bias_state_recovers_a_constant_bias():
+    rng = np.random.default_rng(3)
+    f = ContactForceFilter(FusionConfig(tactile_bias=True))
+    truth = np.array([0.3, -0.2, -5.0])
+    bias = np.array([0.0, 0.0, 1.0])
+    est = []
+    for k in range(1, 3001):
+        t = k / 300
+        f.update_ft(t, truth + rng.normal(0, 0.6, 3))
+        if k % 10 == 0:
+            f.update_tactile(t, t, truth + bias + rng.normal(0, [0.7, 0.7, 2.1]))
+        if k > 2700:
+            est.append(f.estimate())
+    np.testing.assert_allclose(f.bias, bias, atol=0.35)
+    # the (fast) force estimate is unbiased: its mean over the last second
+    np.testing.assert_allclose(np.mean(est, axis=0), truth, atol=0.1)
