@@ -119,18 +119,62 @@ def scenarios(
         typer.echo(f"{n:12s} {r['duration_s']:6.1f} s  {r['description']}")
 
 
+DEFAULT_FORCE_MODEL = Path("runs/cache/force_knn.force")
+_PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_undershoot_n", "pos_rmse_mm",
+              "pos_std_mm", "contact_time_s", "aborted", "real_time_factor")
+
+
+def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config):
+    from aerotact.control.force import ForceControlConfig
+    from aerotact.sim.push import PushConfig
+
+    if not (math.isfinite(force_ref) and force_ref > 0):
+        raise _InputError(f"--force-ref must be a positive force in N, got {force_ref}")
+    if not force_model.is_file():
+        raise _InputError(
+            f"tactile force model {str(force_model)!r} not found; make it with `aerotact dataset force "
+            f"--out runs/cache/force.h5 && aerotact train force --data runs/cache/force.h5 --model knn "
+            f"--out {force_model}`"
+        )
+    cfg = _load(config)
+    if wall_tilt_deg:
+        cfg = cfg.with_updates(world={"wall": {"tilt_deg": wall_tilt_deg}})
+    push = PushConfig(
+        force_source=force_source,
+        force_model=str(force_model),
+        force=ForceControlConfig(F_ref_n=force_ref, u_max_n=max(20.0, 3 * force_ref)),
+        wind_mps=wind_mps,
+        tactile_bias_n=tactile_bias_n,
+    )
+    return push, cfg
+
+
 @app.command()
 def fly(
-    scenario: str = typer.Argument(..., help="Scenario name (see `aerotact scenarios`)."),
+    scenario: str = typer.Argument(..., help="Scenario name (see `aerotact scenarios`), or `push`."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Flight time [s]."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every noise source."),
     out: Optional[Path] = typer.Option(
-        None, "--out", help="Folder for timeseries.npz, tracking.png, metrics.json, config.yaml."
+        None, "--out", help="Folder for timeseries.npz, a plot, metrics.json, config.yaml."
     ),
+    force_source: str = typer.Option("fused", "--force-source", help="push: ft | tactile | fused"),
+    force_ref: float = typer.Option(5.0, "--force-ref", help="push: reference push force [N]."),
+    wall_tilt_deg: float = typer.Option(0.0, "--wall-tilt-deg", help="push: lean of the wall [deg]."),
+    wind_mps: float = typer.Option(0.0, "--wind-mps", help="push: mean gusting lateral wind [m/s]."),
+    tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="push: extra push the tactile estimate reads [N]."),
+    force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="push: tactile force model file."),
     config: Optional[Path] = ConfigOpt,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
-    """Fly a scenario in closed loop and report tracking metrics (RMSEs after the first 2 s)."""
+    """Fly a scenario in closed loop and report tracking metrics (RMSEs after the first 2 s).
+
+    `push` flies the paper's force-tracking mission: take off, approach the wall, push at
+    --force-ref with the hybrid motion-force controller for 12 s, retreat, land.
+    """
+    if scenario == "push":
+        _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps,
+                      tactile_bias_n, force_model, config, as_json)
+        return
     from aerotact.config import ConfigError, save_config
     from aerotact.sim import fly as run_flight
     from aerotact.sim.plots import plot_tracking
@@ -413,7 +457,7 @@ def train_force(
     import time
 
     from aerotact.datasets.force import load_dataset
-    from aerotact.perception.evaluate import fit_estimator
+    from aerotact.perception.evaluate import fit_estimator, force_metrics
     from aerotact.perception.force import ESTIMATORS, save_model
 
     try:
@@ -425,13 +469,17 @@ def train_force(
         t0 = time.perf_counter()
         est = fit_estimator(model, X, F, ds.reference_px)
         fit_s = time.perf_counter() - t0
+        te = ds.test
+        test = force_metrics(est.predict(te.features[te.valid]).force, te.forces[te.valid])
         out.parent.mkdir(parents=True, exist_ok=True)
         save_model(est, out, ds.sensor_config, n_markers=len(ds.reference_px),
                    metadata={"data": str(data), "n_train": int(len(X)), "dataset_meta": ds.meta,
-                             "reference_px": ds.reference_px.tolist()})
+                             "reference_px": ds.reference_px.tolist(),
+                             "test_rmse_n": test["rmse_n"], "test_rmse_xyz_n": test["rmse_xyz_n"]})
     except (ValueError, _InputError) as exc:
         _fail(exc)
-    res = {"model": model, "out": str(out), "n_train": int(len(X)), "fit_s": fit_s}
+    res = {"model": model, "out": str(out), "n_train": int(len(X)), "fit_s": fit_s,
+           "test_rmse_n": test["rmse_n"]}
     if as_json:
         _emit(res)
     else:
@@ -560,6 +608,86 @@ def track(
         return
     typer.echo(f"{res['frames']} frames, {res['markers_detected']} markers detected, {res['markers_tracked']} tracked, "
                f"{lost} lost events, {res['ms_per_frame_median']} ms/frame")
+
+
+def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
+                  force_model, config, as_json) -> None:
+    import numpy as np
+
+    from aerotact.config import ConfigError, save_config
+    from aerotact.experiments.force_tracking import plot_traces
+    from aerotact.sim.push import fly_push
+
+    try:
+        push, cfg = _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
+                                 force_model, config)
+        typer.echo(f"flying push ({force_source}, {force_ref:g} N) ...", err=True)
+        res = fly_push(push, cfg, seed=seed or 0, duration_s=duration)
+    except (ConfigError, ValueError, KeyError, _InputError, FileNotFoundError) as exc:
+        _fail(exc)
+    m = {k: res.metrics[k] for k in _PUSH_KEYS}
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(out / "timeseries.npz", **res.data)
+        plot_traces([res], out / "force.png", push.force.F_ref_n)
+        save_config(cfg, out / "config.yaml")
+        (out / "metrics.json").write_text(json.dumps(_jsonable({**res.metrics, "mission": res.mission}), indent=2) + "\n")
+        typer.echo(f"wrote {out}", err=True)
+    if as_json:
+        _emit(m)
+        return
+    typer.echo(
+        f"push ({m['force_source']}): force RMSE {m['force_rmse_n']:.3f} N, overshoot {m['force_overshoot_n']:.2f} N, "
+        f"undershoot {m['force_undershoot_n']:.2f} N, in-plane position RMSE {m['pos_rmse_mm']:.2f} mm "
+        f"(std {m['pos_std_mm']:.2f}), contact {m['contact_time_s']:.1f} s, real-time factor "
+        f"{m['real_time_factor']:.1f}" + (f", ABORTED: {res.metrics['abort_reason']}" if m["aborted"] else "")
+    )
+
+
+experiment_app = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
+app.add_typer(experiment_app, name="experiment")
+
+
+@experiment_app.command("force-tracking")
+def experiment_force_tracking(
+    seeds: int = typer.Option(10, "--seeds", help="Flights per force source."),
+    force_ref: float = typer.Option(5.0, "--force-ref", help="Reference push force [N]."),
+    wall_tilt_deg: float = typer.Option(0.0, "--wall-tilt-deg", help="Lean of the wall [deg]."),
+    wind_mps: float = typer.Option(0.0, "--wind-mps", help="Mean gusting lateral wind [m/s]."),
+    tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="Extra push the tactile estimate reads [N]."),
+    force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="Tactile force model file."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for table.md, force_traces.png, results.json."),
+    config: Optional[Path] = ConfigOpt,
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Table II: F/T, tactile and fused force feedback on identical seeds and disturbances."""
+    from aerotact.config import ConfigError
+    from aerotact.experiments.force_tracking import plot_traces, run_force_tracking, table_markdown
+
+    try:
+        if seeds < 1:
+            raise _InputError(f"--seeds must be >= 1, got {seeds}")
+        push, cfg = _push_config("fused", force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config)
+        from tqdm import tqdm
+
+        with tqdm(total=3 * seeds, desc="force tracking", unit="flight", file=sys.stderr) as bar:
+            summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1) if bar.n or True else None)
+    except (ConfigError, ValueError, _InputError, FileNotFoundError) as exc:
+        _fail(exc)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "table.md").write_text(table_markdown(summary) + "\n")
+        plot_traces(kept, out / "force_traces.png", force_ref)
+        (out / "results.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        typer.echo(f"wrote {out}", err=True)
+    if as_json:
+        keys = set(_PUSH_KEYS) - {"force_source"}
+        res = {"seeds": seeds, "per_seed": [{k: r[k] for k in ("seed", *_PUSH_KEYS)} for r in summary["per_seed"]]}
+        for src in ("ft", "tactile", "fused"):
+            res[src] = {k: v for k, v in summary[src].items() if k.removesuffix("_std") in keys}
+        _emit(res)
+        return
+    typer.echo(table_markdown(summary))
 
 
 def main() -> None:

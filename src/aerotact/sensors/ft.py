@@ -8,10 +8,11 @@ z along the rod) + what a real sensor on a multirotor adds:
 - airframe vibration at the rotor frequencies, felt by the rod's inertia: the rigid-body
   physics does not vibrate, so the sensor adds ``m_rod * a_vib`` with ``a_vib`` a sum over
   rotors of ``A (w_i / w_hover)^2 sin(phi_i)`` along fixed random directions (rotor
-  imbalance forces grow with the square of the speed; ``A`` = 1.5 m/s^2 at hover, a damped
-  payload mount);
-- a slowly drifting bias (temperature): a random walk of 0.02 N / sqrt(s) per force axis and
-  0.001 N m / sqrt(s) per torque axis from zero (the sensor is tared before take-off).
+  imbalance forces grow with the square of the speed; ``A`` = 5 m/s^2 at hover: multirotor
+  frames vibrate at 1-3 g on the arms, and the rod base is mounted rigidly, undamped);
+- a slowly drifting bias (motor heat reaching the strain gauges): a random walk of
+  0.05 N / sqrt(s) per force axis and 0.002 N m / sqrt(s) per torque axis from zero (the
+  sensor is tared before take-off).
 
 Each parameter is in ``FtConfig``; the physics provides the truth and the rotor speeds.
 """
@@ -35,9 +36,9 @@ class FtConfig(BaseModel):
 
     force_noise_n: float = Field(0.05, ge=0, description="White force noise std per axis.")
     torque_noise_nm: float = Field(0.003, ge=0, description="White torque noise std per axis.")
-    vibration_m_s2: float = Field(1.5, ge=0, description="Rotor vibration acceleration at hover speed.")
-    bias_walk_n_sqrt_s: float = Field(0.02, ge=0, description="Force bias random walk.")
-    bias_walk_nm_sqrt_s: float = Field(0.001, ge=0, description="Torque bias random walk.")
+    vibration_m_s2: float = Field(5.0, ge=0, description="Rotor vibration acceleration at hover speed.")
+    bias_walk_n_sqrt_s: float = Field(0.05, ge=0, description="Force bias random walk.")
+    bias_walk_nm_sqrt_s: float = Field(0.002, ge=0, description="Torque bias random walk.")
 
 
 class FtSensor:

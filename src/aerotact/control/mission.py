@@ -1,0 +1,218 @@
+"""Push mission: take off -> approach the wall along its normal -> contact -> force control
+at ``F_ref`` for a set time while holding position in the wall plane -> retreat -> land,
+with a safety supervisor.
+
+Phases (``Phase``): TAKEOFF, APPROACH, FORCE, RETREAT, LAND, DONE. The contact event (from
+tactile contact detection) ends APPROACH; FORCE ends after ``force_time_s``. The supervisor
+aborts to RETREAT when the measured push exceeds ``max_force_n``, when contact is lost for
+longer than ``contact_loss_s`` during FORCE, or when the force estimate is not finite; the
+reason is kept in ``abort_reason``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aerotact.config import TrajectoryConfig
+from aerotact.control.trajectory import Trajectory, Waypoint
+from aerotact.so3 import rpy_to_R
+from aerotact.types import Setpoint, VehicleState
+
+__all__ = ["Phase", "MissionConfig", "PushMission"]
+
+
+class Phase(enum.IntEnum):
+    TAKEOFF = 0
+    APPROACH = 1
+    FORCE = 2
+    RETREAT = 3
+    LAND = 4
+    DONE = 5
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Timing and geometry of the push mission.
+
+    Attributes
+    ----------
+    standoff_m : float
+        Gap between the tip and the wall at the end of the approach hover [m].
+    approach_speed_m_s : float
+        Speed of the final approach along the normal [m/s].
+    overtravel_m : float
+        How far past the wall surface the approach reference aims (ensures contact) [m].
+    force_time_s : float
+        Duration of force control [s] (paper: >= 10 s).
+    max_force_n : float
+        Supervisor limit on the measured push [N].
+    contact_loss_s : float
+        Contact lost for longer than this during FORCE aborts [s].
+    hover_s : float
+        Hold before the approach and after the retreat [s].
+    """
+
+    standoff_m: float = 0.25
+    approach_speed_m_s: float = 0.05
+    overtravel_m: float = 0.015
+    force_time_s: float = 12.0
+    max_force_n: float = 15.0
+    contact_loss_s: float = 0.5
+    hover_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for k in ("standoff_m", "approach_speed_m_s", "force_time_s", "max_force_n", "contact_loss_s"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"{k}={getattr(self, k)} must be > 0")
+
+
+class PushMission:
+    """The mission state machine; produces the motion setpoint and the force-control switch.
+
+    Parameters
+    ----------
+    config : MissionConfig
+    limits : TrajectoryConfig
+    start_p : (3,) ndarray
+        Start (on the floor) CoM position [m].
+    contact_p : (3,) ndarray
+        Target contact point on the wall face [m].
+    R_world_wall : (3, 3) ndarray
+        Wall frame (z into the wall).
+    tip_B : (3,) ndarray
+        Pad apex in the body frame [m].
+    ground_z : float
+        CoM height when resting on the floor [m].
+    """
+
+    def __init__(self, config, limits, start_p, contact_p, R_world_wall, tip_B, ground_z):
+        self.config = config
+        self.limits = limits
+        n = np.asarray(R_world_wall, dtype=float)[:, 2]
+        self.n = n
+        # Rod along the wall normal: yaw and pitch from the normal (fully actuated: the body
+        # can pitch to meet a tilted wall without translating).
+        yaw = math.atan2(n[1], n[0])
+        pitch = math.asin(max(-1.0, min(1.0, -n[2])))
+        self.rpy_deg = (0.0, math.degrees(pitch), math.degrees(yaw))
+        self.R_d = rpy_to_R(0.0, pitch, yaw)
+        tip_W = self.R_d @ np.asarray(tip_B, dtype=float)
+        self.contact_p = np.asarray(contact_p, dtype=float)
+        self.hover_p = self.contact_p - tip_W - config.standoff_m * n
+        self.ground_z = float(ground_z)
+        self.start_p = np.asarray(start_p, dtype=float)
+        self.phase = Phase.TAKEOFF
+        self.t_phase = 0.0
+        self.abort_reason = ""
+        self.t_force_start = math.nan
+        self.t_force_end = math.nan
+        self._hold_p = None
+        self._lost_since = math.nan
+        lift = np.array([self.start_p[0], self.start_p[1], self.hover_p[2]])
+        self.traj = Trajectory(
+            self.start_p,
+            [Waypoint(tuple(lift)), Waypoint(tuple(self.hover_p), self.rpy_deg, hold_s=config.hover_s)],
+            limits,
+        )
+
+    def _begin(self, phase: Phase, t: float) -> None:
+        self.phase = phase
+        self.t_phase = t
+
+    def abort(self, t: float, reason: str) -> None:
+        if self.phase in (Phase.TAKEOFF, Phase.APPROACH, Phase.FORCE):
+            self.abort_reason = reason
+            self._retreat(t)
+
+    def _retreat(self, t: float, p_now: np.ndarray | None = None) -> None:
+        if self.phase == Phase.FORCE:
+            self.t_force_end = t
+        p0 = self._hold_p if p_now is None else p_now
+        if p0 is None:
+            p0 = self.hover_p
+        lim = self.limits
+        self.traj = Trajectory(
+            p0,
+            [
+                Waypoint(tuple(self.hover_p), self.rpy_deg, hold_s=self.config.hover_s),
+                Waypoint((self.hover_p[0], self.hover_p[1], self.ground_z + 0.05), (0.0, 0.0, self.rpy_deg[2])),
+            ],
+            lim,
+            start_rpy_deg=self.rpy_deg,
+            t_start=t,
+        )
+        self._begin(Phase.RETREAT, t)
+
+    def update(self, t: float, state: VehicleState, in_contact: bool, push_n: float) -> Setpoint:
+        """Advance the state machine; return the setpoint for the motion controller.
+
+        Parameters
+        ----------
+        t : float
+        state : VehicleState
+            Estimated state.
+        in_contact : bool
+            The contact detector's state.
+        push_n : float
+            Measured push along the normal [N] (non-finite: estimator fault).
+        """
+        c = self.config
+        if self.phase in (Phase.APPROACH, Phase.FORCE):
+            if not math.isfinite(push_n):
+                self.abort(t, "force estimate not finite")
+            elif push_n > c.max_force_n:
+                self.abort(t, f"push {push_n:.1f} N above the limit {c.max_force_n} N")
+        if self.phase == Phase.TAKEOFF and t >= self.traj.end_time:
+            # Approach: straight along the normal, slowly, aiming a little past the face.
+            dist = c.standoff_m + c.overtravel_m
+            goal = self.hover_p + dist * self.n
+            lim = TrajectoryConfig(
+                v_max_m_s=c.approach_speed_m_s,
+                a_max_m_s2=self.limits.a_max_m_s2,
+                yaw_rate_max_rad_s=self.limits.yaw_rate_max_rad_s,
+                takeoff_altitude_m=self.limits.takeoff_altitude_m,
+            )
+            self.traj = Trajectory(self.hover_p, [Waypoint(tuple(goal), self.rpy_deg)], lim,
+                                   start_rpy_deg=self.rpy_deg, t_start=t)
+            self._begin(Phase.APPROACH, t)
+        elif self.phase == Phase.APPROACH:
+            if in_contact:
+                self._hold_p = state.p.copy()
+                self.t_force_start = t
+                self._begin(Phase.FORCE, t)
+            elif t >= self.traj.end_time + 2.0:
+                self.abort(t, "no contact at the end of the approach (wall out of reach)")
+        elif self.phase == Phase.FORCE:
+            if not in_contact:
+                if math.isnan(self._lost_since):
+                    self._lost_since = t
+                elif t - self._lost_since > c.contact_loss_s:
+                    self.abort(t, "contact lost during force control")
+            else:
+                self._lost_since = math.nan
+            if self.phase == Phase.FORCE and t - self.t_force_start >= c.force_time_s:
+                self._retreat(t)
+        elif self.phase == Phase.RETREAT and t >= self.traj.end_time:
+            self._begin(Phase.DONE, t)
+        if self.phase == Phase.FORCE:
+            z = np.zeros(3)
+            return Setpoint(t, self._hold_p, z, z, self.R_d, z)
+        return self.traj.sample(t)
+
+    @property
+    def force_control(self) -> bool:
+        return self.phase == Phase.FORCE
+
+    def describe(self) -> dict:
+        return {
+            "phase": self.phase.name,
+            "t_force_start": self.t_force_start,
+            "t_force_end": self.t_force_end,
+            "abort_reason": self.abort_reason,
+            "rpy_deg": self.rpy_deg,
+            "hover_p": self.hover_p.tolist(),
+        }

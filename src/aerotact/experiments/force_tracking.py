@@ -1,0 +1,159 @@
+"""The paper's force-tracking comparison (Table II, Fig. 3): three force sources on identical
+seeds and disturbances, each seed a full push flight with force control at ``F_ref``.
+
+``run_force_tracking`` flies every (seed, source) pair and returns per-flight metrics and
+their means and spreads; ``table_markdown`` writes Table II beside the paper's numbers;
+``plot_traces`` draws a figure like Fig. 3 (push force and in-plane position per source, the
+force-control phase shaded).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from aerotact.config import Config
+from aerotact.sim.push import FORCE_SOURCES, PushConfig, PushResult, fly_push
+
+__all__ = ["METRIC_KEYS", "PAPER_TABLE_II", "run_force_tracking", "table_markdown", "plot_traces"]
+
+METRIC_KEYS = (
+    "force_rmse_n",
+    "force_overshoot_n",
+    "force_undershoot_n",
+    "pos_rmse_mm",
+    "pos_std_mm",
+    "contact_time_s",
+    "real_time_factor",
+)
+
+# Paper, Table II (real flights): F/T only, tactile only, fused.
+PAPER_TABLE_II = {
+    "force_rmse_n": (0.85, 0.95, 0.74),
+    "force_overshoot_n": (2.73, 3.26, 2.95),
+    "force_undershoot_n": (2.76, 2.69, 1.49),
+    "pos_rmse_mm": (11.28, 10.43, 9.42),
+    "pos_std_mm": (10.99, 10.21, 8.46),
+}
+
+
+def run_force_tracking(
+    push: PushConfig,
+    seeds: int = 10,
+    config: Config | None = None,
+    sources: tuple[str, ...] = FORCE_SOURCES,
+    progress: Callable[[str], None] | None = None,
+    keep: int = 1,
+) -> tuple[dict, list[PushResult]]:
+    """Fly ``seeds`` flights per source; return the summary and the first ``keep`` results
+    of each source (for figures).
+
+    Summary: ``{"seeds", "<source>": {key: mean, "<key>_std": std, "aborted": count}, ...,
+    "per_seed": [{"seed", "force_source", ...}]}``.
+    """
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    from aerotact.perception.force import load_model
+
+    est, header = load_model(push.force_model)
+    rmse = header.get("metadata", {}).get("test_rmse_xyz_n")
+    kept: list[PushResult] = []
+    per_seed = []
+    for src in sources:
+        p = replace(push, force_source=src)
+        for s in range(seeds):
+            if progress:
+                progress(f"{src} seed {s}")
+            r = fly_push(p, config, seed=s, estimator=_Fitted(est, rmse))
+            per_seed.append({"seed": s, **r.metrics})
+            if s < keep:
+                kept.append(r)
+    summary: dict = {"seeds": seeds}
+    for src in sources:
+        rows = [r for r in per_seed if r["force_source"] == src]
+        agg: dict = {"aborted": int(sum(r["aborted"] for r in rows))}
+        for k in METRIC_KEYS:
+            v = np.array([r[k] for r in rows], dtype=float)
+            agg[k] = float(np.nanmean(v)) if np.any(np.isfinite(v)) else math.nan
+            agg[k + "_std"] = float(np.nanstd(v)) if np.any(np.isfinite(v)) else math.nan
+        summary[src] = agg
+    summary["per_seed"] = per_seed
+    return summary, kept
+
+
+class _Fitted:
+    """An estimator handed to ``fly_push`` with the test error its model file carried."""
+
+    def __init__(self, est, rmse):
+        self._est = est
+        self.test_rmse_xyz_n = rmse
+        self.name = est.name
+
+    def predict(self, x):
+        return self._est.predict(x)
+
+
+def table_markdown(summary: dict) -> str:
+    """Table II: ours (mean +- std over seeds) beside the paper's."""
+    names = {"ft": "F/T only", "tactile": "tactile only", "fused": "fusion"}
+    label = {
+        "force_rmse_n": "Force RMSE (N)",
+        "force_overshoot_n": "Force overshoot (N)",
+        "force_undershoot_n": "Force undershoot (N)",
+        "pos_rmse_mm": "Pos RMSE (mm)",
+        "pos_std_mm": "Pos std dev (mm)",
+    }
+    srcs = [s for s in FORCE_SOURCES if s in summary]
+    head = "| metric | " + " | ".join(f"{names[s]} (ours)" for s in srcs) + " | " + " | ".join(
+        f"{names[s]} (paper)" for s in FORCE_SOURCES) + " |"
+    sep = "|---" * (1 + len(srcs) + 3) + "|"
+    lines = [head, sep]
+    for k, lab in label.items():
+        ours = " | ".join(f"{summary[s][k]:.2f} +- {summary[s][k + '_std']:.2f}" for s in srcs)
+        paper = " | ".join(f"{v:.2f}" for v in PAPER_TABLE_II[k])
+        lines.append(f"| {lab} | {ours} | {paper} |")
+    lines.append(f"\nOurs: mean +- std over {summary['seeds']} seeds, simulated flights, forces against "
+                 "simulated ground truth. Paper: real flights, forces against the sensors' own readings.")
+    return "\n".join(lines)
+
+
+def plot_traces(results: list[PushResult], path: str | Path, F_ref: float) -> None:
+    """Push force (true and as measured by the source) and in-plane position error per
+    source, force-control phase shaded (like the paper's Fig. 3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(results)
+    fig, axes = plt.subplots(2, n, figsize=(4.5 * n, 6), sharex="col", squeeze=False, constrained_layout=True)
+    for i, r in enumerate(results):
+        d = r.data
+        t = d["t"]
+        t0, t1 = r.mission["t_force_start"], r.mission["t_force_end"]
+        for ax in axes[:, i]:
+            if math.isfinite(t0):
+                ax.axvspan(t0, t1 if math.isfinite(t1) else t[-1], color="tab:blue", alpha=0.12)
+        ax = axes[0, i]
+        ax.plot(t, d["push_used"], color="tab:orange", lw=0.8, label=f"measured ({r.push.force_source})")
+        ax.plot(t, d["push_true"], color="k", lw=1.2, label="true")
+        ax.axhline(F_ref, color="tab:red", ls="--", lw=1, label="F_ref")
+        ax.set_ylim(-1, 2.5 * F_ref)
+        ax.set_title(f"{r.push.force_source} (seed {r.seed})")
+        ax.set_ylabel("push force [N]")
+        ax.legend(fontsize=7, loc="upper left")
+        ax = axes[1, i]
+        n_W = np.asarray(r.mission["n_W"])
+        err = d["p"] - d["p_ref"]
+        err_plane = err - np.outer(err @ n_W, n_W)
+        ax.plot(t, 1e3 * np.linalg.norm(err_plane, axis=1), color="tab:green", lw=0.8)
+        ax.set_ylabel("in-plane position error [mm]")
+        ax.set_xlabel("time [s]")
+        if math.isfinite(t0):
+            ax.set_xlim(max(0.0, t0 - 3), (t1 if math.isfinite(t1) else t[-1]) + 2)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

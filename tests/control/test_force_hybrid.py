@@ -1,0 +1,75 @@
+import numpy as np
+import pytest
+
+from aerotact.control.force import ForceControlConfig, ForceLaw
+from aerotact.control.hybrid import HybridForceBranch, selection_matrix
+from aerotact.so3 import rpy_to_R
+from aerotact.types import VehicleState
+from aerotact.vehicle.params import R_B_E
+
+
+def test_selection_matrix_projects_onto_the_rod_axis():
+    L = selection_matrix(R_B_E, 1.0)
+    assert L.shape == (6, 6)
+    np.testing.assert_allclose(L[:3, :3], np.diag([1.0, 0, 0]))  # rod = body x
+    np.testing.assert_allclose(L[3:, :], 0)
+    assert np.allclose(L @ L, L)  # a projector
+    np.testing.assert_allclose(selection_matrix(R_B_E, 0.0), 0)
+    # rotated end effector: still the projector onto its z axis
+    R = rpy_to_R(0.2, -0.3, 0.4)
+    L = selection_matrix(R, 1.0)
+    z = R[:, 2]
+    np.testing.assert_allclose(L[:3, :3] @ z, z)
+    np.testing.assert_allclose(L[:3, :3] @ R[:, 0], 0, atol=1e-12)
+
+
+def test_force_law_steady_state_and_signs():
+    law = ForceLaw(ForceControlConfig(F_ref_n=5.0, K_sp=0, K_sd=0, K_fp=0.5, K_fi=2.0))
+    law.engage(5.0)
+    assert law.update(0.01, 5.0, 0.0, 0.0) == pytest.approx(5.0)
+    # pushing too hard -> push less (negative feedback on the push force)
+    assert law.update(0.01, 7.0, 0.0, 0.0) < 5.0
+    # the spring term pulls back towards the operating point
+    law2 = ForceLaw(ForceControlConfig(K_sp=100.0, K_fp=0, K_fi=0))
+    law2.engage(5.0)
+    assert law2.update(0.01, 5.0, -0.01, 0.0) == pytest.approx(4.0)
+
+
+def test_force_law_integral_is_bounded_and_frozen_while_saturated():
+    c = ForceControlConfig(F_ref_n=5.0, K_fp=0.0, K_fi=10.0, int_limit_n=3.0, u_max_n=8.0)
+    law = ForceLaw(c)
+    law.engage(5.0)
+    for _ in range(1000):  # measured force stuck at zero: the integral winds towards more push
+        u = law.update(0.01, 0.0, 0.0, 0.0)
+    assert law.I == pytest.approx(-3.0)
+    assert u == pytest.approx(8.0)
+    law = ForceLaw(ForceControlConfig(F_ref_n=5.0, K_fp=20.0, K_fi=10.0, u_max_n=8.0))
+    law.engage(5.0)
+    I0 = law.I
+    law.update(0.01, 0.0, 0.0, 0.0)  # P term alone saturates: the integral must not move
+    assert law.saturated and law.I == I0
+
+
+def test_bumpless_engagement():
+    law = ForceLaw(ForceControlConfig(F_ref_n=5.0, K_sp=0, K_sd=0, K_fp=0.4, K_fi=4.0))
+    law.engage(1.2)
+    assert law.update(1e-6, 5.0, 0.0, 0.0) == pytest.approx(1.2, abs=1e-4)
+
+
+def test_branch_pushes_along_the_wall_normal_in_body_frame():
+    law = ForceLaw(ForceControlConfig(F_ref_n=5.0, K_sp=0, K_sd=0, K_fp=0, K_fi=0))
+    b = HybridForceBranch(law, R_B_E, np.eye(3)[:, [1, 2, 0]])  # wall z = world x
+    st = VehicleState(0.0, np.zeros(3), rpy_to_R(0, 0, 0.1), np.zeros(3), np.zeros(3))
+    assert b(st) is None
+    b.engage(st, 5.0, 0.01)
+    b.F_meas = 5.0
+    L, tau_f = b(st)
+    np.testing.assert_allclose(st.R @ tau_f[:3], [5.0, 0, 0], atol=1e-12)
+    assert L[0, 0] == pytest.approx(1.0)
+
+
+def test_bad_force_reference_rejected():
+    with pytest.raises(ValueError, match="F_ref_n=0"):
+        ForceControlConfig(F_ref_n=0.0)
+    with pytest.raises(ValueError, match="F_ref_n=-1"):
+        ForceControlConfig(F_ref_n=-1.0)

@@ -1,0 +1,85 @@
+"""A seeded end-to-end push flight, small enough for CI, and the mission's safety logic."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aerotact.config import Config, TrajectoryConfig
+from aerotact.control.mission import MissionConfig, Phase, PushMission
+from aerotact.datasets.force import generate_split
+from aerotact.perception.force import KnnEstimator
+from aerotact.sim.push import PushConfig, fly_push
+from aerotact.types import VehicleState
+
+
+@pytest.fixture(scope="module")
+def knn():
+    sp, _ = generate_split(150, seed=11)
+    est = KnnEstimator(k=10).fit(sp.features, sp.forces)
+    est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
+    return est
+
+
+def test_push_flight_holds_the_reference_force(knn):
+    push = PushConfig(force_source="fused", mission=MissionConfig(force_time_s=3.0, hover_s=0.5))
+    r = fly_push(push, seed=5, estimator=knn)
+    m = r.metrics
+    assert not m["aborted"], m["abort_reason"]
+    assert r.mission["phase"] == "DONE"
+    assert m["contact_time_s"] == pytest.approx(3.0, abs=0.1)
+    assert m["force_rmse_n"] < 1.0
+    assert m["force_overshoot_n"] < 5.0  # never above twice F_ref
+    d = r.data
+    w = (d["t"] > r.mission["t_force_start"] + 1) & (d["t"] < r.mission["t_force_end"])
+    assert abs(np.mean(d["push_true"][w]) - 5.0) < 0.6
+    # the controller never used ground truth: its measurement differs from it
+    assert np.std(d["push_used"][w] - d["push_true"][w]) > 0.05
+    assert r.mission["fusion_updates"]["tactile"] > 50
+
+
+def test_unreachable_wall_is_refused_before_flight(knn):
+    cfg = Config().with_updates(world={"wall": {"distance_m": 50.0, "width_m": 60.0}})
+    with pytest.raises(ValueError, match="cannot be reached"):
+        fly_push(PushConfig(), cfg, estimator=knn)
+
+
+def test_missing_model_names_the_command():
+    with pytest.raises(FileNotFoundError, match="aerotact train force"):
+        fly_push(PushConfig(force_model="/nonexistent/knn.force"))
+
+
+def _mission():
+    R_wall = np.eye(3)[:, [1, 2, 0]]
+    return PushMission(MissionConfig(), TrajectoryConfig(), np.array([0, 0, 0.25]),
+                       np.array([2.0, 0, 1.5]), R_wall, np.array([0.73, 0, 0]), 0.25)
+
+
+def _state(p):
+    return VehicleState(0.0, np.asarray(p, float), np.eye(3), np.zeros(3), np.zeros(3))
+
+
+def test_supervisor_aborts_on_excess_force_nan_and_contact_loss():
+    m = _mission()
+    m.update(100.0, _state(m.hover_p), False, 0.0)  # takeoff done -> approach
+    assert m.phase == Phase.APPROACH
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    assert m.phase == Phase.FORCE
+    m.update(101.1, _state(m.hover_p), True, 30.0)
+    assert m.phase == Phase.RETREAT and "above the limit" in m.abort_reason
+    m = _mission()
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    m.update(101.1, _state(m.hover_p), True, math.nan)
+    assert m.phase == Phase.RETREAT and "not finite" in m.abort_reason
+    m = _mission()
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    m.update(101.2, _state(m.hover_p), False, 0.0)
+    m.update(101.8, _state(m.hover_p), False, 0.0)
+    assert m.phase == Phase.RETREAT and "contact lost" in m.abort_reason
+
+
+def test_bad_push_config_rejected():
+    with pytest.raises(ValueError, match="force_source"):
+        PushConfig(force_source="gps")
