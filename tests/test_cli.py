@@ -15,7 +15,7 @@ def _json(result):
     return json.loads(result.stdout)
 
 
-@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene", "render", "track", "dataset", "train", "eval"])
+@pytest.mark.parametrize("verb", ["vehicle", "scenarios", "fly", "scene", "render", "track", "dataset", "train", "eval", "experiment"])
 def test_help(verb):
     r = runner.invoke(app, [verb, "--help"])
     assert r.exit_code == 0 and "Usage" in r.output
@@ -138,3 +138,14 @@ def test_track_folder_json_and_out(tmp_path):
     assert (out / "track.avi").is_file() and (out / "track_00003.png").is_file()
     r = runner.invoke(app, ["track", str(tmp_path / "nope.avi")])
     assert r.exit_code == 2 and "neither a folder" in r.output
+
+
+def test_fly_push_and_experiment_errors(tmp_path):
+    r = runner.invoke(app, ["fly", "push", "--force-model", str(tmp_path / "none.force")])
+    assert r.exit_code == 2 and "aerotact train force" in r.output
+    r = runner.invoke(app, ["fly", "push", "--force-ref", "0"])
+    assert r.exit_code == 2 and "--force-ref" in r.output
+    r = runner.invoke(app, ["experiment", "force-tracking", "--seeds", "0"])
+    assert r.exit_code == 2 and "--seeds" in r.output
+    d = _json(runner.invoke(app, ["scenarios", "--json"]))
+    assert "push" in d["scenarios"]

@@ -112,11 +112,15 @@ def scenarios(
     from aerotact.sim.scenarios import SCENARIOS
 
     rows = {n: {"description": s.description, "duration_s": s.duration_s} for n, s in SCENARIOS.items()}
+    rows["push"] = {"description": "Take off, approach the wall, push at --force-ref for 12 s with the "
+                    "hybrid motion-force controller, retreat, land (tactile pipeline in the loop).",
+                    "duration_s": None}
     if as_json:
         _emit({"scenarios": rows})
         return
     for n, r in rows.items():
-        typer.echo(f"{n:12s} {r['duration_s']:6.1f} s  {r['description']}")
+        dur = f"{r['duration_s']:6.1f} s" if r["duration_s"] else "mission "
+        typer.echo(f"{n:12s} {dur}  {r['description']}")
 
 
 DEFAULT_FORCE_MODEL = Path("runs/cache/force_knn.force")
