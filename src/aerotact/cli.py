@@ -128,9 +128,14 @@ _PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_unders
               "pos_std_mm", "contact_time_s", "aborted", "real_time_factor")
 
 
-def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config):
+def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config,
+                 bias_state="none", adaptive_tactile=False):
     from aerotact.control.force import ForceControlConfig
+    from aerotact.estimation.fusion import FusionConfig
     from aerotact.sim.push import PushConfig
+
+    if bias_state not in ("none", "tactile", "ft"):
+        raise _InputError(f"--bias-state must be none, tactile or ft, got {bias_state!r}")
 
     if not (math.isfinite(force_ref) and force_ref > 0):
         raise _InputError(f"--force-ref must be a positive force in N, got {force_ref}")
@@ -149,6 +154,8 @@ def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_
         force=ForceControlConfig(F_ref_n=force_ref, u_max_n=max(20.0, 3 * force_ref)),
         wind_mps=wind_mps,
         tactile_bias_n=tactile_bias_n,
+        fusion=FusionConfig(tactile_bias=bias_state == "tactile", ft_bias=bias_state == "ft",
+                            adaptive_tactile=adaptive_tactile),
     )
     return push, cfg
 
@@ -167,6 +174,8 @@ def fly(
     wind_mps: float = typer.Option(0.0, "--wind-mps", help="push: mean gusting lateral wind [m/s]."),
     tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="push: extra push the tactile estimate reads [N]."),
     force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="push: tactile force model file."),
+    bias_state: str = typer.Option("none", "--bias-state", help="push, fused: also estimate a bias of: none | tactile | ft"),
+    adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="push, fused: tactile noise from the estimator's own spread."),
     config: Optional[Path] = ConfigOpt,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
@@ -177,7 +186,7 @@ def fly(
     """
     if scenario == "push":
         _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps,
-                      tactile_bias_n, force_model, config, as_json)
+                      tactile_bias_n, force_model, config, as_json, bias_state, adaptive_tactile)
         return
     from aerotact.config import ConfigError, save_config
     from aerotact.sim import fly as run_flight
@@ -615,7 +624,7 @@ def track(
 
 
 def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
-                  force_model, config, as_json) -> None:
+                  force_model, config, as_json, bias_state="none", adaptive_tactile=False) -> None:
     import numpy as np
 
     from aerotact.config import ConfigError, save_config
@@ -624,7 +633,7 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
 
     try:
         push, cfg = _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
-                                 force_model, config)
+                                 force_model, config, bias_state, adaptive_tactile)
         typer.echo(f"flying push ({force_source}, {force_ref:g} N) ...", err=True)
         res = fly_push(push, cfg, seed=seed or 0, duration_s=duration)
     except (ConfigError, ValueError, KeyError, _InputError, FileNotFoundError) as exc:
@@ -660,6 +669,8 @@ def experiment_force_tracking(
     wind_mps: float = typer.Option(0.0, "--wind-mps", help="Mean gusting lateral wind [m/s]."),
     tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="Extra push the tactile estimate reads [N]."),
     force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="Tactile force model file."),
+    bias_state: str = typer.Option("none", "--bias-state", help="Fused filter also estimates a bias of: none | tactile | ft"),
+    adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="Fused filter: tactile noise from the estimator's spread."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for table.md, force_traces.png, results.json."),
     config: Optional[Path] = ConfigOpt,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
@@ -671,11 +682,12 @@ def experiment_force_tracking(
     try:
         if seeds < 1:
             raise _InputError(f"--seeds must be >= 1, got {seeds}")
-        push, cfg = _push_config("fused", force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config)
+        push, cfg = _push_config("fused", force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config,
+                                 bias_state, adaptive_tactile)
         from tqdm import tqdm
 
         with tqdm(total=3 * seeds, desc="force tracking", unit="flight", file=sys.stderr) as bar:
-            summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1) if bar.n or True else None)
+            summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1))
     except (ConfigError, ValueError, _InputError, FileNotFoundError) as exc:
         _fail(exc)
     if out is not None:

@@ -92,3 +92,22 @@ def test_tactile_bias_state_recovers_a_constant_bias():
     np.testing.assert_allclose(f.bias, bias, atol=0.35)
     # the (fast) force estimate is unbiased: its mean over the last second
     np.testing.assert_allclose(np.mean(est, axis=0), truth, atol=0.1)
+
+
+def test_ft_bias_state_recovers_a_drifting_ft_offset():
+    rng = np.random.default_rng(4)
+    f = ContactForceFilter(FusionConfig(ft_bias=True, q_bias_n_sqrt_s=0.05))
+    truth = np.array([0.0, 0.0, -5.0])
+    b_ft = np.array([0.0, 0.0, 0.8])
+    for k in range(1, 6001):
+        t = k / 300
+        f.update_ft(t, truth + b_ft + rng.normal(0, 0.6, 3))
+        if k % 10 == 0:
+            f.update_tactile(t, t, truth + rng.normal(0, 0.5, 3))
+    np.testing.assert_allclose(f.bias, b_ft, atol=0.3)
+    assert f.bias_of == "ft"
+
+
+def test_both_bias_states_refused():
+    with pytest.raises(ValueError, match="not observable"):
+        ContactForceFilter(FusionConfig(tactile_bias=True, ft_bias=True))

@@ -1,11 +1,13 @@
 """The paper's contact-force fusion (Sec. III-C): a Kalman filter on the contact force.
 
-State ``F_c`` (3) [N], the force the surface exerts on the tip, frame E; optionally the
-tactile bias ``b`` (3) [N] (sensor wear, ageing, the rig-to-flight mounting difference):
+State ``F_c`` (3) [N], the force the surface exerts on the tip, frame E; optionally one
+sensor's bias ``b`` (3) [N]: the tactile bias (sensor wear, ageing, the rig-to-flight
+mounting difference) or the F/T bias (thermal drift). Both at once are not observable
+(only their difference is), so the filter refuses that.
 
     process:      F_c' = 0 (+ white noise q_F),      b' = 0 (+ white noise q_b)
-    measurements: F_ft  = F_c + n_ft                 (F/T, compensated, controller rate)
-                  F_tac = F_c + b + n_tac            (tactile, 30 Hz, one frame late)
+    measurements: F_ft  = F_c [+ b_ft] + n_ft        (F/T, compensated, controller rate)
+                  F_tac = F_c [+ b_tac] + n_tac      (tactile, 30 Hz, one frame late)
 
 Asynchronous updates at each sensor's rate. The tactile measurement describes the contact at
 its capture time, about one frame (33 ms) before it arrives: the filter keeps the F/T
@@ -42,6 +44,8 @@ class FusionConfig:
         Tactile measurement noise std per axis of E [N] (the estimator's test RMSE).
     tactile_bias : bool
         Estimate a tactile bias.
+    ft_bias : bool
+        Estimate an F/T bias instead (exclusive with ``tactile_bias``).
     q_bias_n_sqrt_s : float
         Bias random walk [N / sqrt(s)].
     sigma_bias0_n : float
@@ -57,6 +61,7 @@ class FusionConfig:
     sigma_ft_n: float = 0.6
     sigma_tac_n: tuple[float, float, float] = (0.7, 0.7, 2.1)
     tactile_bias: bool = False
+    ft_bias: bool = False
     q_bias_n_sqrt_s: float = 0.05
     sigma_bias0_n: float = 1.0
     adaptive_tactile: bool = False
@@ -81,13 +86,18 @@ class ContactForceFilter:
             raise ValueError("the filter needs at least one of use_ft, use_tactile")
         self.config = config
         self.use_ft, self.use_tactile = use_ft, use_tactile
-        n = 6 if (config.tactile_bias and use_tactile and use_ft) else 3
+        if config.tactile_bias and config.ft_bias:
+            raise ValueError("tactile_bias and ft_bias together are not observable; choose one")
+        both = use_tactile and use_ft
+        self.bias_of = "tactile" if (config.tactile_bias and both) else ("ft" if (config.ft_bias and both) else "")
+        n = 6 if self.bias_of else 3
         P0 = np.diag([25.0] * 3 + [config.sigma_bias0_n**2] * (n - 3))
         self.kf = KalmanFilter(np.zeros(n), P0)
         self.t = t0
         self.n = n
-        self._H_ft = np.hstack([np.eye(3), np.zeros((3, n - 3))])
-        self._H_tac = np.hstack([np.eye(3), np.eye(3)]) if n == 6 else np.eye(3)
+        I, Z = np.eye(3), np.zeros((3, 3))
+        self._H_ft = np.hstack([I, I if self.bias_of == "ft" else Z])[:, :n]
+        self._H_tac = np.hstack([I, I if self.bias_of == "tactile" else Z])[:, :n]
         self._R_ft = config.sigma_ft_n**2 * np.eye(3)
         self._R_tac = np.diag(np.square(config.sigma_tac_n))
         # Recent F/T updates: (t, z, x after, P after, filter time after).
