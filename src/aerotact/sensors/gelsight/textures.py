@@ -36,8 +36,6 @@ the mechanics and classification).
 
 from __future__ import annotations
 
-import functools
-
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -380,27 +378,31 @@ def sample_patch(
         raise ValueError(f"panel_mm must be a 2-D float array, got shape {panel.shape} dtype {panel.dtype}")
     if not np.all(np.isfinite(centre_mm)) or not np.isfinite(rotation_rad):
         raise ValueError(f"centre_mm={centre_mm!r} and rotation_rad={rotation_rad!r} must be finite")
-    su, sv = _view_grid(tuple(shape_px), float(pitch_mm / panel_pitch_mm))
-    c, s = np.float32(np.cos(rotation_rad)), np.float32(np.sin(rotation_rad))
-    hp, wp = panel.shape
-    # Wrap the centre into the panel first so the float32 maps stay accurate, then wrap the
-    # maps explicitly (cv2's BORDER_WRAP is only reliable near the border).
-    cx = np.float32(np.mod(centre_mm[0] / panel_pitch_mm - 0.5, wp))
-    cy = np.float32(np.mod(centre_mm[1] / panel_pitch_mm - 0.5, hp))
-    map_x = np.mod(cx + c * su - s * sv, np.float32(wp))
-    map_y = np.mod(cy + s * su + c * sv, np.float32(hp))
-    src = panel if panel.dtype == np.float32 else panel.astype(np.float32)
-    return cv2.remap(src, map_x, map_y, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-
-
-@functools.lru_cache(maxsize=8)
-def _view_grid(shape_px: tuple[int, int], scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sensor-frame offsets of the view pixels from the view centre, in panel pixels."""
     h, w = shape_px
-    u = (np.arange(w, dtype=np.float64) - 0.5 * (w - 1)) * scale
-    v = (np.arange(h, dtype=np.float64) - 0.5 * (h - 1)) * scale
-    su, sv = np.meshgrid(u, v)
-    su, sv = su.astype(np.float32), sv.astype(np.float32)
-    su.flags.writeable = False
-    sv.flags.writeable = False
-    return su, sv
+    k = float(pitch_mm / panel_pitch_mm)
+    c, s = float(np.cos(rotation_rad)), float(np.sin(rotation_rad))
+    hp, wp = panel.shape
+    # The view is a rotated, scaled, shifted copy of the panel: one affine warp. Wrap the
+    # centre into the panel so every sample lies within one period of it, where OpenCV's
+    # BORDER_WRAP is exact (the panel is larger than the view).
+    cx = float(np.mod(centre_mm[0] / panel_pitch_mm - 0.5, wp))
+    cy = float(np.mod(centre_mm[1] / panel_pitch_mm - 0.5, hp))
+    if max(h, w) * k * 1.5 > min(hp, wp):
+        raise ValueError(
+            f"panel of {wp} x {hp} px is too small for a {w} x {h} view at this pitch; "
+            "make the panel at least 1.5 view diagonals wide"
+        )
+    u0, v0 = 0.5 * (w - 1), 0.5 * (h - 1)
+    # panel (x, y) = centre + k R (u - u0, v - v0): the inverse map of warpAffine
+    M = np.array(
+        [
+            [k * c, -k * s, cx - k * (c * u0 - s * v0)],
+            [k * s, k * c, cy - k * (s * u0 + c * v0)],
+        ]
+    )
+    src = panel if panel.dtype == np.float32 else panel.astype(np.float32)
+    return cv2.warpAffine(
+        src, M, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_WRAP
+    )
+
+
