@@ -81,6 +81,16 @@ class Renderer(Protocol):
         ...
 
 
+def check_frame_inputs(state: GelState, marker_px: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Validate a render request; return the markers as a float64 (N, 2) array."""
+    markers = np.asarray(marker_px, dtype=np.float64)
+    if markers.ndim != 2 or markers.shape[1] != 2 or not np.all(np.isfinite(markers)):
+        raise ValueError(f"marker_px must be a finite (N, 2) array of (u, v) px, got shape {markers.shape}")
+    if state.height_mm.shape != shape:
+        raise ValueError(f"state.height_mm has shape {state.height_mm.shape}; expected {shape}")
+    return markers
+
+
 class FastRenderer:
     """Photometric GelSight renderer (see the module docstring).
 
@@ -248,17 +258,16 @@ class FastRenderer:
         self, state: GelState, marker_px: np.ndarray, rng: np.random.Generator | None = None
     ) -> np.ndarray:
         """Render one RGB frame; see :meth:`Renderer.render`."""
-        cfg = self.config
-        markers = np.asarray(marker_px, dtype=np.float64)
-        if markers.ndim != 2 or markers.shape[1] != 2 or not np.all(np.isfinite(markers)):
-            raise ValueError(
-                f"marker_px must be a finite (N, 2) array of (u, v) px, got shape {markers.shape}"
-            )
-        if state.height_mm.shape != self._shape:
-            raise ValueError(f"state.height_mm has shape {state.height_mm.shape}; expected {self._shape}")
+        markers = check_frame_inputs(state, marker_px, self._shape)
         img = self.background.copy()
         if state.in_contact:
             self._add_contact_shading(img, state.height_mm)
+        return self.finish(img, markers, rng)
+
+    def finish(self, img: np.ndarray, markers: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Markers, optics blur and camera noise on a shaded float32 frame; returns uint8.
+        Shared by every renderer so that markers and noise look the same whatever the shading."""
+        cfg = self.config
         if len(markers):
             cov = self._marker_coverage(markers)
             # Transmission 1 - opacity_c * coverage per channel (cv2: ~3x faster than broadcasting).

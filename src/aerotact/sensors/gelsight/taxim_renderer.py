@@ -76,7 +76,7 @@ import numpy as np
 
 from aerotact.sensors.gelsight.config import GelSightConfig
 from aerotact.sensors.gelsight.contact import GelState
-from aerotact.sensors.gelsight.render import FastRenderer
+from aerotact.sensors.gelsight.render import FastRenderer, check_frame_inputs
 
 __all__ = ["TaximRenderer", "TAXIM_CALIBRATIONS"]
 
@@ -266,29 +266,12 @@ class TaximRenderer:
         self, state: GelState, marker_px: np.ndarray, rng: np.random.Generator | None = None
     ) -> np.ndarray:
         """Render one RGB frame; see :meth:`Renderer.render`."""
-        cfg = self.config
-        markers = np.asarray(marker_px, dtype=np.float64)
-        if markers.ndim != 2 or markers.shape[1] != 2 or not np.all(np.isfinite(markers)):
-            raise ValueError(
-                f"marker_px must be a finite (N, 2) array of (u, v) px, got shape {markers.shape}"
-            )
-        if state.height_mm.shape != cfg.shape:
-            raise ValueError(f"state.height_mm has shape {state.height_mm.shape}; expected {cfg.shape}")
+        markers = check_frame_inputs(state, marker_px, self.config.shape)
         img = self.reference.copy()
         if state.in_contact:
             self._add_contact(img, state.height_mm)
-        if len(markers):
-            cov = self._overlay._marker_coverage(markers)
-            # Transmission 1 - opacity_c * coverage per channel, as in FastRenderer.render.
-            transmission = cv2.merge([cv2.addWeighted(cov, -o, cov, 0.0, 1.0) for o in cfg.marker_opacity])
-            cv2.multiply(img, transmission, dst=img)
-        if cfg.blur_sigma_px > 0.05:
-            img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)
-        if rng is not None and cfg.noise_std_dn > 0:
-            bank = self._overlay._noise_bank
-            start = int(rng.integers(0, bank.size - img.size))
-            img += bank[start : start + img.size].reshape(img.shape)
-        return cv2.convertScaleAbs(img)  # round, saturate to [0, 255]
+        # Markers, blur and noise exactly as the fast renderer draws them.
+        return self._overlay.finish(img, markers, rng)
 
     def _add_contact(self, img: np.ndarray, height_mm: np.ndarray) -> None:
         """Replace the reference by Taxim's frame around the deformation (in place)."""
