@@ -706,6 +706,13 @@ def experiment_force_tracking(
     typer.echo(table_markdown(summary))
 
 
+from aerotact import cli_texture  # noqa: E402  (uses the helpers above)
+
+dataset_app.command("texture")(cli_texture.dataset_texture)
+train_app.command("texture")(cli_texture.train_texture)
+eval_app.command("texture")(cli_texture.eval_texture)
+
+
 def main() -> None:
     app()
 

@@ -1,0 +1,235 @@
+"""CLI verbs of the texture path: ``dataset texture``, ``train texture``, ``eval texture``.
+
+Plain typer command functions, registered in ``aerotact.cli`` as::
+
+    dataset_app.command("texture")(cli_texture.dataset_texture)
+    train_app.command("texture")(cli_texture.train_texture)
+    eval_app.command("texture")(cli_texture.eval_texture)
+
+``--json`` prints exactly one JSON object on stdout; progress bars (tqdm) and messages go to
+stderr; bad input prints ``error: ...`` on stderr and exits with status 2.
+
+Presets (``train texture --preset``): ``paper`` = 120 x 160 input, 10 epochs, lr 2e-3 (3,000
+frames per class); ``quick`` = 64 x 80 input, 14 epochs, lr 1e-3, for ``dataset texture
+--per-class 200`` (the demo: about 12.5 s per epoch, 2.9 min, on 2 idle CPU cores).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+__all__ = ["dataset_texture", "train_texture", "eval_texture", "PRESETS"]
+
+PRESETS = {
+    "paper": {"input_size": "120x160", "epochs": 10, "lr": 2e-3},
+    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
+}
+
+
+# The CLI's shared helpers (this module is imported by aerotact.cli after they exist).
+from aerotact.cli import _InputError, _emit, _fail, _jsonable  # noqa: E402
+
+
+def _bar(total: int, desc: str, unit: str = "frame"):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True, mininterval=1.0)
+
+
+def dataset_texture(
+    per_class: int = typer.Option(3000, "--per-class", help="Training frames per class (paper: 3,000)."),
+    val_per_class: Optional[int] = typer.Option(None, "--val-per-class", help="Default: per-class / 5 (at least 8)."),
+    test_per_class: Optional[int] = typer.Option(None, "--test-per-class", help="Default: per-class / 5 (at least 8)."),
+    seed: int = typer.Option(0, "--seed", help="Dataset seed (splits use disjoint streams of it)."),
+    workers: int = typer.Option(1, "--workers", help="Processes."),
+    encoding: str = typer.Option("jpeg", "--encoding", help="jpeg (q95, ~26 kB/frame) | png (lossless, ~125 kB)."),
+    sensor_seeds: str = typer.Option("0,1,2,3", "--sensor-seeds", help="Simulated sensor instances, comma-separated."),
+    panels: int = typer.Option(4, "--panels", help="Panel instances per texture and split."),
+    out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Simulate GelSight frames of the 7 texture classes (train/val/test with disjoint seeds)."""
+    from aerotact.datasets.texture import TextureGenConfig, generate_dataset, save_dataset
+
+    try:
+        if per_class <= 0:
+            raise _InputError(f"--per-class must be positive, got {per_class}")
+        for name, v in (("--val-per-class", val_per_class), ("--test-per-class", test_per_class)):
+            if v is not None and v <= 0:
+                raise _InputError(f"{name} must be positive, got {v}")
+        if workers < 1:
+            raise _InputError(f"--workers must be >= 1, got {workers}")
+        if out.exists() and out.is_dir():
+            raise _InputError(f"--out {str(out)!r} is a folder; give a file name such as texture.h5")
+        try:
+            sensors = tuple(int(v) for v in sensor_seeds.split(",") if v.strip())
+        except ValueError:
+            raise _InputError(f"--sensor-seeds {sensor_seeds!r} must be integers separated by commas") from None
+        cfg = TextureGenConfig(encoding=encoding, sensor_seeds=sensors, n_panels=panels)
+        nv = val_per_class or max(8, per_class // 5)
+        nt = test_per_class or max(8, per_class // 5)
+        total = 7 * (per_class + nv + nt)
+        t0 = time.perf_counter()
+        with _bar(total, "texture dataset") as bar:
+            ds = generate_dataset(per_class, seed, nv, nt, config=cfg, progress=bar.update, workers=workers)
+        gen_s = time.perf_counter() - t0
+        save_dataset(ds, out)
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    wall = time.perf_counter() - t0
+    res = {"out": str(out), "per_class": {k: int(v) for k, v in ds.meta["per_class"].items()}, "seed": seed,
+           "frames": total, "wall_s": wall, "frames_per_s": total / gen_s, "bytes": out.stat().st_size,
+           "split_seeds": ds.meta["split_seeds"]}
+    if as_json:
+        _emit(res)
+    else:
+        typer.echo(f"wrote {out}: {total} frames in {wall:.1f} s ({total / gen_s:.0f} frames/s)", err=True)
+
+
+def train_texture(
+    data: Path = typer.Option(..., "--data", help="Texture dataset: HDF5 file, or an ImageFolder tree of real frames."),
+    out: Path = typer.Option(..., "--out", help="Model file to write (.pt); the ONNX export goes beside it."),
+    preset: str = typer.Option("paper", "--preset", help="paper (120x160, 10 epochs) | quick (64x80, 14 epochs)."),
+    epochs: Optional[int] = typer.Option(None, "--epochs", help="Default: from the preset."),
+    input_size: Optional[str] = typer.Option(None, "--input-size", help="H x W, e.g. 240x320, 120x160, 96x128."),
+    batch_size: int = typer.Option(32, "--batch-size"),
+    lr: Optional[float] = typer.Option(None, "--lr", help="Peak learning rate (one-cycle); default from the preset."),
+    patience: int = typer.Option(3, "--patience", help="Early stopping on val accuracy (0: off)."),
+    seed: int = typer.Option(0, "--seed"),
+    no_augment: bool = typer.Option(False, "--no-augment", help="Turn augmentation off."),
+    device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
+    threads: int = typer.Option(2, "--threads", help="CPU threads."),
+    weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from OUT.ckpt."),
+    time_limit_s: Optional[float] = typer.Option(None, "--time-limit-s", help="Stop training after this long."),
+    max_imbalance: float = typer.Option(3.0, "--max-imbalance", help="ImageFolder: largest/smallest class allowed."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Train ResNet18 (from scratch) on the train split; early stopping on val; writes .pt + .onnx."""
+    from aerotact.datasets.texture import load_texture_data
+    from aerotact.perception.texture import TrainConfig, export_onnx, parse_input_size, train_classifier
+
+    try:
+        if preset not in PRESETS:
+            raise _InputError(f"unknown --preset {preset!r}; known: {', '.join(PRESETS)}")
+        p = PRESETS[preset]
+        hw = parse_input_size(input_size or p["input_size"])
+        kw = {"max_imbalance": max_imbalance} if data.is_dir() else {}
+        ds = load_texture_data(data, **kw)
+        if "train" not in ds.splits or "val" not in ds.splits:
+            raise _InputError(f"{str(data)!r} needs train and val splits; it has {sorted(ds.splits)}")
+        cfg = TrainConfig(input_size=hw, epochs=epochs or p["epochs"], batch_size=batch_size, lr=lr or p["lr"],
+                          patience=patience, seed=seed, augment=not no_augment, device=device, num_threads=threads,
+                          weights_path=str(weights) if weights else None, checkpoint=str(out) + ".ckpt",
+                          resume=resume, time_limit_s=time_limit_s)
+        tr = ds["train"]
+        with _bar(cfg.epochs * len(tr), "train texture") as bar:
+            clf, hist = train_classifier(tr, ds["val"], cfg, ds.classes, ds.frame_shape, progress=bar.update,
+                                         log=lambda s: bar.write(s, file=sys.stderr))
+        clf.info["data"] = str(data)
+        clf.info["dataset_meta"] = ds.meta
+        clf.save(out)
+        onnx_path = export_onnx(clf, out.with_suffix(".onnx"))
+    except (ValueError, _InputError) as exc:
+        _fail(exc)
+    res = {"out": str(out), "onnx": str(onnx_path), "input_size": list(hw), "n_train": len(tr),
+           "n_val": len(ds["val"]), "epochs_run": len(hist["epochs"]), "best_epoch": hist["best_epoch"] + 1,
+           "best_val_acc": hist["best_val_acc"], "train_s": hist["train_s"], "load_s": hist["load_s"],
+           "stopped": hist["stopped"], "device": clf.info["device"]}
+    if as_json:
+        _emit(res)
+    else:
+        typer.echo(f"trained on {len(tr)} frames in {hist['train_s']:.0f} s: best val acc "
+                   f"{hist['best_val_acc']:.4f} (epoch {hist['best_epoch'] + 1}) -> {out}, {onnx_path}", err=True)
+
+
+def eval_texture(
+    model: Path = typer.Option(..., "--model", help="Model file (.pt from `train texture`, or its .onnx)."),
+    data: Path = typer.Option(..., "--data", help="Texture dataset (HDF5 or ImageFolder tree)."),
+    split: str = typer.Option("test", "--split", help="Split to evaluate."),
+    backend: str = typer.Option("onnx", "--backend", help="onnx (onnxruntime, the real-time path) | torch (eager)."),
+    int8: bool = typer.Option(False, "--int8", help="Static int8 quantisation (calibrated on 128 val/train frames)."),
+    threads: int = typer.Option(2, "--threads", help="CPU threads."),
+    sequences: int = typer.Option(0, "--sequences", help="Also simulate N contact sequences per texture and score the temporal belief."),
+    after_s: float = typer.Option(1.0, "--after-s", help="Belief checked this long after contact starts [s]."),
+    repeat: int = typer.Option(100, "--repeat", help="Single-frame timing repetitions."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for confusion_matrix.png and eval.json."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Per-frame accuracy, per-class accuracy, confusion matrix and single-frame latency on a split."""
+    import numpy as np
+
+    from aerotact.datasets.texture import generate_sequences, load_texture_data
+    from aerotact.perception import texture as tx
+
+    try:
+        if backend not in ("onnx", "torch"):
+            raise _InputError(f"unknown --backend {backend!r}; allowed: onnx, torch")
+        if int8 and backend != "onnx":
+            raise _InputError("--int8 needs --backend onnx")
+        if model.suffix.lower() == ".onnx" and backend == "torch":
+            raise _InputError("an .onnx model runs with --backend onnx; give the .pt file for torch")
+        ds = load_texture_data(data, max_imbalance=None) if data.is_dir() else load_texture_data(data)
+        sp = ds[split]
+        if len(sp) == 0:
+            raise _InputError(f"split {split!r} of {str(data)!r} is empty")
+        tmp = tempfile.TemporaryDirectory()
+        if model.suffix.lower() == ".onnx":
+            net = tx.OnnxTextureModel(model, threads, classes=ds.classes)
+        else:
+            clf = tx.TextureClassifier.load(model, classes=ds.classes)
+            net = clf
+            if backend == "onnx":
+                net = tx.OnnxTextureModel(tx.export_onnx(clf, Path(tmp.name) / "m.onnx"), threads)
+        if tuple(net.frame_shape) != tuple(ds.frame_shape):
+            raise _InputError(f"model takes {net.frame_shape[0]}x{net.frame_shape[1]} frames, the dataset has "
+                              f"{ds.frame_shape[0]}x{ds.frame_shape[1]}")
+        if int8:
+            cal_src = ds["val"] if "val" in ds.splits else ds["train"]
+            idx = np.random.default_rng(0).choice(len(cal_src), min(128, len(cal_src)), replace=False)
+            cal = np.stack([cal_src.frame(int(i)) for i in idx])
+            q = tx.quantize_onnx(net.path, Path(tmp.name) / "m_int8.onnx", cal, "static")
+            net = tx.OnnxTextureModel(q, threads)
+        if backend == "torch":
+            import torch
+
+            torch.set_num_threads(threads)
+        probs = []
+        with _bar(len(sp), f"eval {split}") as bar:
+            for lo in range(0, len(sp), 64):
+                fr = np.stack([sp.frame(i) for i in range(lo, min(len(sp), lo + 64))])
+                probs.append(net.predict_proba(fr))
+                bar.update(len(fr))
+        probs = np.concatenate(probs)
+        res = tx.classification_metrics(sp.labels, probs.argmax(1), ds.classes)
+        timing = np.stack([sp.frame(i) for i in range(0, len(sp), max(1, len(sp) // 20))])
+        res["ms_per_frame_median"] = tx.median_ms_per_frame(net, timing, repeat=repeat)
+        res.update(model=str(model), data=str(data), split=split, backend=backend + ("-int8" if int8 else ""),
+                   input_size=list(net.input_size), threads=threads)
+        if sequences > 0:
+            typer.echo(f"simulating {sequences} contact sequences per texture", err=True)
+            seqs = generate_sequences(sequences, seed=int(ds.meta.get("seed", 0)))
+            res["sequences"] = tx.sequence_accuracy(net, seqs, after_s=after_s)
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            tx.plot_confusion(np.asarray(res["confusion_matrix"]), ds.classes, out / "confusion_matrix.png",
+                              f"{split}: accuracy {res['accuracy']:.4f} ({res['n']} frames)")
+            (out / "eval.json").write_text(json.dumps(_jsonable(res), indent=1))
+            res["confusion_png"] = str(out / "confusion_matrix.png")
+        tmp.cleanup()
+    except (ValueError, KeyError, _InputError) as exc:
+        _fail(exc)
+    if as_json:
+        _emit(res)
+        return
+    typer.echo(f"{split}: accuracy {res['accuracy']:.4f} on {res['n']} frames, "
+               f"{res['ms_per_frame_median']:.2f} ms/frame ({res['backend']})")
+    for c, a in res["per_class_accuracy"].items():
+        typer.echo(f"  {c:14s} {a if a is None else round(a, 4)}")
