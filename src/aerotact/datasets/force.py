@@ -383,22 +383,9 @@ def save_dataset(ds: ForceDataset, path: str | Path) -> None:
 
 def load_dataset(path: str | Path) -> ForceDataset:
     """Read a dataset written by ``save_dataset``; check its format version."""
-    import h5py
+    from aerotact.datasets.storage import open_versioned
 
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"dataset {str(p)!r} does not exist")
-    try:
-        f = h5py.File(p, "r")
-    except OSError as exc:
-        raise ValueError(f"{str(p)!r} is not an HDF5 file ({exc})") from None
-    with f:
-        fmt = f.attrs.get("format")
-        if fmt != DATASET_FORMAT:
-            raise ValueError(
-                f"{str(p)!r} has dataset format {fmt!r}; this aerotact reads {DATASET_FORMAT!r} "
-                "(regenerate it with `aerotact dataset force`)"
-            )
+    with open_versioned(path, DATASET_FORMAT, "force dataset", "aerotact dataset force") as f:
         splits = {}
         for name in ("train", "test"):
             g = f[name]

@@ -674,17 +674,10 @@ def load_dataset(path: str | Path, splits: Sequence[str] | None = None) -> Textu
     ValueError
         When the file is missing, not a texture dataset, or a requested split is absent.
     """
+    from aerotact.datasets.storage import open_versioned
+
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"texture dataset {str(path)!r} does not exist (expected an HDF5 file)")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise ValueError(f"{str(path)!r} is not an HDF5 file: {exc}") from exc
-    with f:
-        fmt = f.attrs.get("format", "")
-        if fmt != DATASET_FORMAT:
-            raise ValueError(f"{str(path)!r} has format {fmt!r}; expected {DATASET_FORMAT!r}")
+    with open_versioned(path, DATASET_FORMAT, "texture dataset", "aerotact dataset texture") as f:
         names = list(splits) if splits is not None else [s for s in f.keys()]
         out = {}
         for name in names:
