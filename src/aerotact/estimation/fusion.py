@@ -183,8 +183,8 @@ class ContactForceFilter:
         if k:
             del self._log[:k]
 
-    def estimate(self, t: float | None = None) -> np.ndarray:
-        """Contact force estimate in E [N] (predicted to ``t`` when given: unchanged mean)."""
+    def estimate(self) -> np.ndarray:
+        """Contact force estimate in E [N] (the process model is constant: no prediction)."""
         return self.kf.x[:3].copy()
 
     @property

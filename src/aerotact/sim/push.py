@@ -280,10 +280,9 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
             else:
                 F_used = fusion.estimate()
             # push along the wall normal = - F_c . n (F_c acts on the pad, out of the wall)
+            # (no measurement yet outside force control reads as no push; inside it is a fault)
             push_used = -float(F_used @ n_E) if np.all(np.isfinite(F_used)) else (
                 0.0 if not mission.force_control else math.nan)
-            if mission.phase in (Phase.TAKEOFF,):
-                push_used = 0.0 if not math.isfinite(push_used) else push_used
             sp = mission.update(t, xs, detector.in_contact, push_used)
             if mission.force_control and branch.lam == 0.0:
                 u0 = max(0.0, float(n_E_W @ (xs.R @ ctrl.tau[:3])))
