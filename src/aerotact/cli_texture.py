@@ -33,8 +33,7 @@ PRESETS = {
 }
 
 
-# The CLI's shared helpers (this module is imported by aerotact.cli after they exist).
-from aerotact.cli import _InputError, _emit, _fail, _jsonable  # noqa: E402
+from aerotact.cli_common import _InputError, _emit, _fail, _jsonable  # noqa: E402
 
 
 def _bar(total: int, desc: str, unit: str = "frame"):
