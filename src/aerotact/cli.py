@@ -11,7 +11,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
 import typer
 
@@ -402,7 +402,7 @@ def dataset_force_import(
     """Turn a real recording (frames + force CSV) into a force dataset for `train force`."""
     import numpy as np
 
-    from aerotact.datasets.force import ForceDataset, ForceSplit, load_recording, save_dataset
+    from aerotact.datasets.force import ForceDataset, load_recording, save_dataset
 
     try:
         if not 0 < test_fraction < 1:
@@ -413,11 +413,7 @@ def dataset_force_import(
         if k < 1 or k >= n:
             raise _InputError(f"{n} labelled frames cannot be split with --test-fraction {test_fraction}")
 
-        def part(sl):
-            return ForceSplit(**{f: getattr(split, f)[sl] for f in
-                                 ("features", "forces", "torque_nm", "texture_id", "valid", "true_disp", "t_s")})
-
-        ds = ForceDataset(part(slice(0, k)), part(slice(k, n)), ref_px,
+        ds = ForceDataset(split.subset(slice(0, k)), split.subset(slice(k, n)), ref_px,
                           {"source": "real", "frames": str(frames)},
                           {"source": "real recording", "labels": str(labels), "test_fraction": test_fraction})
         save_dataset(ds, out)

@@ -130,6 +130,10 @@ class ForceSplit:
     def __len__(self) -> int:
         return int(self.features.shape[0])
 
+    def subset(self, rows: slice | np.ndarray) -> ForceSplit:
+        """The same split restricted to ``rows`` (a slice or an index/boolean array)."""
+        return ForceSplit(**{k: getattr(self, k)[rows] for k in _SPLIT_FIELDS}, seed=self.seed)
+
 
 @dataclass
 class ForceDataset:

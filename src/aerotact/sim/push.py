@@ -243,11 +243,9 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
         ft_sum_f += r.force
         ft_n += 1
         if k % cdiv == 0:
+            imu_s = imu.read(world.imu())
             if k > 0:
-                imu_s = imu.read(world.imu())
                 est.predict(imu_s)
-            else:
-                imu_s = imu.read(world.imu())
             z = mocap.poll(t)
             if z is not None:
                 est.correct(z)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
@@ -42,7 +41,3 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded channels, trimmed to the rows written."""
         return {k: v[: self.n] for k, v in self._data.items()}
-
-    def save(self, path: str | Path) -> None:
-        """Write all channels to a compressed ``.npz``."""
-        np.savez_compressed(Path(path), **self.arrays())

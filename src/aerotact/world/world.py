@@ -7,7 +7,6 @@ No other package indexes ``mjModel``/``mjData``. Rotor thrusts are MuJoCo actuat
 
 from __future__ import annotations
 
-import math
 import os
 
 # Headless machines have no display for MuJoCo's default GLFW context; offscreen rendering
@@ -210,11 +209,6 @@ class World:
     def surface_at(self, point_world: np.ndarray) -> SurfacePoint:
         """Texture, panel and panel coordinates of a point on the wall face (e.g. a contact)."""
         return self.wall_surface.locate(point_world)
-
-    def tilt_deg(self) -> float:
-        """Angle between body z and world z [deg]."""
-        R = quat_to_R(self.data.qpos[3:7])
-        return math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
 
     def render(
         self,
