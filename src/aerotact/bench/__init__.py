@@ -1,0 +1,182 @@
+"""Benchmark harness: every stage's speed and the closed loop's real-time factor.
+
+In:  which groups to run (``GROUPS``: allocation, controller, physics, kf, render, tracking,
+     calibration, force, texture, hover, push, push_texture), the samples per stage, the CPU
+     for the single-core parts, optional trained models.
+Out: one JSON-able dict (:func:`run_bench`)::
+
+    {"machine": {...},
+     "stages": {NAME: {"median_ms", "p90_ms", "n"}},          per call, after warm-up
+     "flights": {NAME: {"real_time_factor", "sim_s", "wall_s", ...}},
+     "throughput": {NAME: {"value", ...}},
+     "comparisons": {NAME: {"numerator", "denominator", "ratio"}},   timed side by side
+     "budgets": {NAME: {"limit", "value", "unit", "met"}},
+     "notes": {...}}
+
+Single-core parts (every stage at one thread, the flights) run with the main thread pinned
+to ``cpu`` and BLAS/OpenMP/torch/onnxruntime at one thread; the multi-thread texture
+variants (suffix ``_Nt``) use every CPU this process may use. ``aerotact bench`` is the
+command line; ``benchmarks/`` holds thin scripts over the same functions.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from aerotact.bench.fixtures import TEXTURE_SIZES, Fixtures
+from aerotact.bench.stages import GROUPS, BenchContext
+from aerotact.bench.timing import Timing, pinned, summarize, time_call, time_side_by_side
+
+__all__ = [
+    "GROUPS",
+    "BUDGETS",
+    "TEXTURE_SIZES",
+    "Fixtures",
+    "Timing",
+    "run_bench",
+    "machine_info",
+    "default_cpu",
+    "pinned",
+    "summarize",
+    "time_call",
+    "time_side_by_side",
+]
+
+# The issue's speed budgets: (section, entry, field, limit, unit, "max" or "min").
+BUDGETS = {
+    "render_fast": ("stages", "render_fast", "median_ms", 3.0, "ms", "max"),
+    "frame_fast": ("stages", "frame_fast", "median_ms", 3.0, "ms", "max"),
+    "tracking_force_knn": ("stages", "tracking_force_knn", "median_ms", 1.5, "ms", "max"),
+    "texture_240x320": ("stages", "texture_onnx_240x320", "median_ms", 15.0, "ms", "max"),
+    "texture_240x320_int8": ("stages", "texture_onnx_int8_240x320", "median_ms", 15.0, "ms", "max"),
+    "push_rtf_one_core": ("flights", "push", "real_time_factor", 5.0, "x real time", "min"),
+    "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
+}
+
+
+def default_cpu() -> int | None:
+    """CPU for the single-core parts: 1 when this process may use it (the project machines'
+    convention, ``taskset -c 1``), else the highest one allowed; None where affinity is not
+    supported."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    cpus = sorted(os.sched_getaffinity(0))
+    return 1 if 1 in cpus else cpus[-1]
+
+
+def machine_info(cpu: int | None) -> dict:
+    """What ran the benchmark: CPU model and count, affinity, load, library versions, commit."""
+    import numpy as np
+
+    info: dict = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "single_core_cpu": cpu,
+        "numpy": np.__version__,
+    }
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                info["cpu_model"] = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    if hasattr(os, "sched_getaffinity"):
+        info["affinity"] = sorted(os.sched_getaffinity(0))
+    if hasattr(os, "getloadavg"):
+        info["loadavg_start"] = [round(v, 2) for v in os.getloadavg()]
+    for mod in ("mujoco", "cv2", "torch", "onnxruntime", "sklearn", "jax"):
+        try:
+            info[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - an optional or broken package is just not listed
+            pass
+    try:
+        info["git_commit"] = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        info["git_commit"] = None
+    return info
+
+
+def _budgets(result: dict) -> dict:
+    out = {}
+    for name, (section, entry, fld, limit, unit, kind) in BUDGETS.items():
+        row = result.get(section, {}).get(entry)
+        if row is None:
+            continue
+        v = row[fld]
+        out[name] = {"entry": f"{section}.{entry}.{fld}", "limit": limit, "value": v, "unit": unit,
+                     "met": bool(v <= limit if kind == "max" else v >= limit)}
+    return out
+
+
+def run_bench(
+    only: Sequence[str] | None = None,
+    repeat: int = 20,
+    cpu: int | None | str = "auto",
+    force_model: str | Path | None = None,
+    texture_model: str | Path | None = None,
+    n_presses: int = 300,
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Run the benchmark groups and return the result dict (see the module docstring).
+
+    Parameters
+    ----------
+    only : sequence of str, optional
+        Group names (``GROUPS``); default: all, in the order of ``GROUPS``.
+    repeat : int
+        Timed samples per stage (>= 1); flights are flown ``min(repeat, 3)`` times.
+    cpu : int, None or "auto"
+        CPU for the single-core parts; "auto": :func:`default_cpu`; None: not pinned.
+    force_model, texture_model : path, optional
+        Trained models to time instead of the ones built on the fly.
+    n_presses : int
+        Simulated calibration presses for the on-the-fly force models (and the throughput).
+    progress : callable(str), optional
+        Told what runs next (the CLI prints it on stderr).
+
+    Raises
+    ------
+    ValueError
+        Unknown group name, ``repeat`` < 1, a CPU this process may not use, a missing model.
+    """
+    names = list(GROUPS) if not only else list(dict.fromkeys(only))
+    bad = [n for n in names if n not in GROUPS]
+    if bad:
+        raise ValueError(f"unknown bench stage(s) {', '.join(map(repr, bad))}; allowed: {', '.join(GROUPS)}")
+    if not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"repeat={repeat!r}; allowed: an integer >= 1")
+    if cpu == "auto":
+        cpu = default_cpu()
+    if cpu is not None and hasattr(os, "sched_getaffinity") and cpu not in os.sched_getaffinity(0):
+        raise ValueError(f"cpu={cpu} is not one this process may use; allowed: {sorted(os.sched_getaffinity(0))}")
+    say = progress or (lambda _msg: None)
+    t0 = time.perf_counter()
+    machine = machine_info(cpu)
+    fx = Fixtures(n_presses=n_presses, force_model=force_model, texture_model=texture_model, progress=say)
+    ctx = BenchContext(repeat=repeat, cpu=cpu, progress=say)
+    try:
+        for name in names:
+            say(f"bench {name}")
+            GROUPS[name](fx, ctx)
+    finally:
+        fx.close()
+    res = ctx.result
+    notes = res.pop("notes")
+    notes.update({k: v for k, v in fx.notes.items() if not k.startswith("texture_")})
+    machine["bench_wall_s"] = time.perf_counter() - t0
+    if hasattr(os, "getloadavg"):
+        machine["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
+    out = {"machine": machine, **res, "budgets": _budgets(res), "groups": names, "repeat": repeat,
+           "notes": notes}
+    return out

@@ -1,0 +1,400 @@
+"""The benchmark groups: each times one block of the system on realistic inputs.
+
+Every group is a function ``(fixtures, ctx) -> None`` that writes into ``ctx.result``:
+``stages`` (per-call :class:`~aerotact.bench.timing.Timing`), ``flights`` (real-time factor,
+simulated and wall seconds), ``throughput`` and ``comparisons`` (two stages timed side by
+side in the same run, with the ratio of their medians). ``GROUPS`` maps the names accepted
+by ``aerotact bench --only`` to these functions, in run order.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from aerotact.bench.fixtures import TEXTURE_SIZES, Fixtures
+from aerotact.bench.timing import Timing, pinned, time_call, time_side_by_side
+
+__all__ = ["BenchContext", "GROUPS"]
+
+
+@dataclass
+class BenchContext:
+    """Settings of one run and the result being filled.
+
+    Attributes
+    ----------
+    repeat : int
+        Timed samples per stage; flights are flown ``min(repeat, 3)`` times.
+    cpu : int or None
+        CPU the single-core parts run on (None: not pinned).
+    progress : callable(str)
+    result : dict
+        ``stages``, ``flights``, ``throughput``, ``comparisons``, ``notes``.
+    """
+
+    repeat: int = 20
+    cpu: int | None = None
+    progress: Callable[[str], None] = lambda _msg: None
+    result: dict = field(default_factory=lambda: {
+        "stages": {}, "flights": {}, "throughput": {}, "comparisons": {}, "notes": {}})
+
+    @property
+    def flight_repeat(self) -> int:
+        return max(1, min(self.repeat, 3))
+
+    def stage(self, name: str, t: Timing) -> None:
+        self.result["stages"][name] = t.as_dict()
+
+    def compare(self, name: str, numerator: str, denominator: str) -> None:
+        """Record ``median(numerator) / median(denominator)`` of two stages timed side by side."""
+        s = self.result["stages"]
+        self.result["comparisons"][name] = {
+            "numerator": numerator,
+            "denominator": denominator,
+            "ratio": s[numerator]["median_ms"] / s[denominator]["median_ms"],
+        }
+
+
+# ---------------------------------------------------------------------- tactile rendering
+
+
+def bench_render(fx: Fixtures, ctx: BenchContext) -> None:
+    """Contact mechanics, fast render, whole simulated frame; taxim beside fast when installed."""
+    from aerotact.sensors.gelsight import GelSightModel
+    from aerotact.sensors.gelsight.markers import displaced_markers_px
+
+    m = fx.sensor
+    cfg = m.config
+    contacts = fx.contacts
+    n = len(contacts)
+    states = [m.gel_state(c) for c in contacts]
+    markers = [displaced_markers_px(m.markers, s, cfg) for s in states]
+    rng = np.random.default_rng(0)
+    with pinned(ctx.cpu):
+        ctx.stage("contact_mechanics", time_call(lambda i: m.gel_state(contacts[i % n]), ctx.repeat))
+        ctx.stage("frame_fast", time_call(lambda i: m.frame(contacts[i % n], rng), ctx.repeat))
+        fns = {"render_fast": lambda i: m.renderer.render(states[i % n], markers[i % n], rng)}
+        try:
+            taxim = GelSightModel(cfg, seed=0, renderer="taxim")
+        except ImportError as exc:
+            ctx.result["notes"]["render_taxim"] = f"not timed: {exc}"
+            taxim = None
+        if taxim is not None:
+            t_states = [taxim.gel_state(c) for c in contacts]
+            fns["render_taxim"] = lambda i: taxim.renderer.render(t_states[i % n], markers[i % n], rng)
+        ctx.progress("render: fast" + (" and taxim side by side" if taxim else ""))
+        for name, t in time_side_by_side(fns, ctx.repeat, inner=1).items():
+            ctx.stage(name, t)
+    if taxim is not None:
+        ctx.compare("render_taxim_over_fast", "render_taxim", "render_fast")
+
+
+# ---------------------------------------------------------------------- tracking and force
+
+
+def bench_tracking(fx: Fixtures, ctx: BenchContext) -> None:
+    """Marker tracking (blob map + pyramidal LK + checks) on the push frames."""
+    frames = fx.frames
+    tr = fx.tracker()
+    n = len(frames)
+    with pinned(ctx.cpu):
+        ctx.stage("tracking", time_call(lambda i: tr.update(frames[i % n]), ctx.repeat, inner=n))
+
+
+def bench_force(fx: Fixtures, ctx: BenchContext) -> None:
+    """Each estimator alone (one feature vector) and tracking + feature + estimator per frame."""
+    models = fx.force_models
+    frames, feats = fx.frames, fx.features
+    n = len(frames)
+    with pinned(ctx.cpu):
+        for name, est in models.items():
+            ctx.progress(f"force: {name}")
+            ctx.stage(f"force_{name}", time_call(lambda i, e=est: e.predict(feats[i % n]), ctx.repeat))
+            tr = fx.tracker()
+
+            def pipeline(i, e=est, tr=tr):
+                fld = tr.update(frames[i % n])
+                return e.predict(fld.feature())
+
+            ctx.stage(f"tracking_force_{name}", time_call(pipeline, ctx.repeat, inner=n))
+
+
+# ---------------------------------------------------------------------- texture
+
+
+def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
+    """ResNet18 texture inference per frame (resize + normalise + network + softmax): torch
+    eager, onnxruntime fp32 and int8, at each input size, on one thread and on all CPUs."""
+    from aerotact.perception.texture import OnnxTextureModel
+
+    frames = fx.frames
+    n = len(frames)
+    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    threads = [1] + ([ncpu] if ncpu > 1 else [])
+    for hw in TEXTURE_SIZES:
+        tag = f"{hw[0]}x{hw[1]}"
+        models = fx.texture_models(hw)
+        for k in threads:
+            sfx = "" if k == 1 else f"_{k}t"
+            ctx.progress(f"texture {tag}, {k} thread(s): eager vs onnxruntime side by side")
+            fns = {
+                f"texture_eager_{tag}{sfx}": models["eager"],
+                f"texture_onnx_{tag}{sfx}": OnnxTextureModel(models["onnx"], num_threads=k),
+                f"texture_onnx_int8_{tag}{sfx}": OnnxTextureModel(models["onnx_int8"], num_threads=k),
+            }
+            calls = {name: (lambda i, mdl=mdl: mdl.predict_proba(frames[i % n])) for name, mdl in fns.items()}
+            # one thread: pinned to the flight CPU; all threads: the whole machine
+            with pinned(ctx.cpu if k == 1 else None, threads=k):
+                for name, t in time_side_by_side(calls, ctx.repeat, inner=1).items():
+                    ctx.stage(name, t)
+            ctx.compare(f"texture_eager_over_onnx_{tag}{sfx}", f"texture_eager_{tag}{sfx}", f"texture_onnx_{tag}{sfx}")
+            ctx.compare(f"texture_onnx_over_int8_{tag}{sfx}", f"texture_onnx_{tag}{sfx}",
+                        f"texture_onnx_int8_{tag}{sfx}")
+    ctx.result["notes"]["texture"] = "; ".join(
+        f"{k}: {v}" for k, v in fx.notes.items() if k.startswith("texture_"))
+
+
+# ---------------------------------------------------------------------- estimation, control
+
+
+def bench_kf(fx: Fixtures, ctx: BenchContext) -> None:
+    """Kalman updates: the generic filter (3 and 6 states) and the contact-force fusion as the
+    push flight drives it (F/T at 300 Hz, a tactile frame one frame late at 30 Hz)."""
+    from aerotact.estimation.fusion import ContactForceFilter, FusionConfig
+    from aerotact.estimation.kalman import KalmanFilter
+
+    rng = np.random.default_rng(0)
+    zs = rng.normal(5.0, 0.5, (64, 6))
+    with pinned(ctx.cpu):
+        for n in (3, 6):
+            kf = KalmanFilter(np.zeros(n), np.eye(n))
+            H, R, Q = np.eye(n)[:3], 0.36 * np.eye(3), 1e-3 * np.eye(n)
+            F = np.eye(n)
+
+            def step(i, kf=kf, H=H, R=R, F=F, Q=Q):
+                kf.predict(F, Q)
+                kf.update(zs[i % 64, :3], H, R)
+
+            ctx.stage(f"kf_predict_update_n{n}", time_call(step, ctx.repeat))
+        for name, cfg in (("fusion", FusionConfig()), ("fusion_bias", FusionConfig(tactile_bias=True))):
+            f = ContactForceFilter(cfg)
+            ft_s, tac_s = [], []
+            dt = 1.0 / 300.0
+            n_ticks = 300 * max(2, ctx.repeat // 5)
+            for k in range(n_ticks):
+                t = k * dt
+                z = zs[k % 64, :3]
+                if k % 10 == 0 and k >= 10:
+                    t0 = time.perf_counter()
+                    f.update_tactile(t - 10 * dt, t, z + 0.3, None)
+                    tac_s.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                f.update_ft(t, z)
+                ft_s.append(time.perf_counter() - t0)
+            from aerotact.bench.timing import summarize
+
+            ctx.stage(f"kf_{name}_ft_update", summarize(ft_s[100:]))
+            ctx.stage(f"kf_{name}_tactile_update", summarize(tac_s[10:]))
+
+
+def _vehicle():
+    from aerotact.config import MotionControlConfig
+    from aerotact.control import GeometricController, RigidBodyModel
+    from aerotact.so3 import rpy_to_R
+    from aerotact.types import Setpoint, VehicleState
+    from aerotact.vehicle import Allocator, VehicleModel
+
+    vm = VehicleModel.from_config()
+    alloc = Allocator(vm)
+    body = RigidBodyModel(vm.mass_kg, vm.inertia_kgm2)
+    ctrl = GeometricController(body, MotionControlConfig())
+    st = VehicleState(0.0, np.array([0.01, 0, 1.5]), rpy_to_R(0.01, 0.02, 0.1), np.zeros(3), np.zeros(3))
+    sp = Setpoint(0.0, np.array([0, 0, 1.5]), np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
+    return vm, alloc, body, ctrl, st, sp
+
+
+def bench_controller(fx: Fixtures, ctx: BenchContext) -> None:
+    """Geometric motion control, and the whole hybrid chain (motion + engaged force branch +
+    feedback linearisation + allocation) as the push flight runs it at the controller rate."""
+    from aerotact.control.force import ForceControlConfig, ForceLaw
+    from aerotact.control.hybrid import HybridForceBranch
+    from aerotact.control.pipeline import VehicleController
+
+    vm, alloc, body, ctrl, st, sp = _vehicle()
+    branch = HybridForceBranch(ForceLaw(ForceControlConfig()), vm.R_B_E, np.eye(3)[:, [1, 2, 0]])
+    chain = VehicleController(body, ctrl, alloc, branch)
+    branch.engage(st, 2.0, 1.0 / 300.0)
+    branch.F_meas = 4.5
+    with pinned(ctx.cpu):
+        ctx.stage("controller_step", time_call(lambda i: ctrl.update(st, sp), ctx.repeat))
+        ctx.stage("controller_hybrid_chain", time_call(lambda i: chain.update(st, sp), ctx.repeat))
+
+
+def bench_allocation(fx: Fixtures, ctx: BenchContext) -> None:
+    """Wrench -> rotor thrusts: inside the attainable set, and saturated (clipped QP)."""
+    vm, alloc, *_ = _vehicle()
+    w_ok = vm.B @ alloc.hover_thrusts()
+    w_sat = np.array([0.0, 40.0, vm.mass_kg * 9.81, 0.3, -0.2, 0.1])
+    with pinned(ctx.cpu):
+        ctx.stage("allocation_exact", time_call(lambda i: alloc.allocate(w_ok), ctx.repeat))
+        ctx.stage("allocation_saturated", time_call(lambda i: alloc.allocate(w_sat), ctx.repeat))
+
+
+def bench_physics(fx: Fixtures, ctx: BenchContext) -> None:
+    """One MuJoCo step at hover, and the per-tick F/T read (true base wrench + sensor model)."""
+    from aerotact.sensors.ft import FtConfig, FtSensor
+    from aerotact.vehicle import Allocator
+    from aerotact.world import World
+
+    world = World()
+    alloc = Allocator(world.vehicle)
+    world.set_thrusts(alloc.hover_thrusts())
+    omega = alloc.speeds(alloc.hover_thrusts())
+    ft = FtSensor(FtConfig(), 0.315, float(np.mean(omega)), 6, world.dt, np.random.default_rng(0))
+    with pinned(ctx.cpu):
+        ctx.stage("physics_step", time_call(lambda i: world.step(), ctx.repeat))
+        ctx.stage("ft_read", time_call(lambda i: ft.read(world.base_wrench(), omega), ctx.repeat))
+
+
+# ---------------------------------------------------------------------- flights
+
+
+def _flight_entry(rtfs, sims, walls, **extra) -> dict:
+    return {"real_time_factor": statistics.median(rtfs), "sim_s": statistics.median(sims),
+            "wall_s": statistics.median(walls), "n": len(rtfs), **extra}
+
+
+def bench_hover(fx: Fixtures, ctx: BenchContext) -> None:
+    """Physics + control alone: the hover scenario (1200 Hz physics, 300 Hz control), one core."""
+    from aerotact.config import Config
+    from aerotact.sim import fly
+
+    rtf, sim, wall = [], [], []
+    with pinned(ctx.cpu):
+        for r in range(ctx.flight_repeat):
+            ctx.progress(f"flight hover {r + 1}/{ctx.flight_repeat}")
+            res = fly("hover", Config(), duration_s=20.0, seed=r)
+            rtf.append(res.metrics["real_time_factor"])
+            sim.append(20.0)
+            wall.append(res.wall_s)
+    ctx.result["flights"]["hover"] = _flight_entry(rtf, sim, wall, cpu=ctx.cpu, threads=1)
+
+
+def _push_config(**kw):
+    from aerotact.sim.push import PushConfig
+
+    return PushConfig(force_source="fused", **kw)
+
+
+def _fly_push_once(fx: Fixtures, seed: int, **push_kw):
+    from aerotact.sim.push import fly_push
+
+    res = fly_push(_push_config(**push_kw), seed=seed, estimator=fx.push_estimator)
+    return res, float(res.data["t"][-1])
+
+
+def bench_push(fx: Fixtures, ctx: BenchContext) -> None:
+    """The push mission in full-image mode: every camera frame (30 Hz) rendered, tracked and
+    turned into a force (knn), contact detection from the marker field, fused with the F/T;
+    one core."""
+    est = fx.push_estimator  # build before pinning: not part of the flight
+    rtf, sim, wall = [], [], []
+    with pinned(ctx.cpu):
+        for r in range(ctx.flight_repeat):
+            ctx.progress(f"flight push {r + 1}/{ctx.flight_repeat}")
+            res, sim_s = _fly_push_once(fx, seed=r)
+            rtf.append(res.metrics["real_time_factor"])
+            sim.append(sim_s)
+            wall.append(res.wall_s)
+    ctx.result["flights"]["push"] = _flight_entry(
+        rtf, sim, wall, cpu=ctx.cpu, threads=1, force_estimator=est.name,
+        mission_done=res.mission.get("phase") == "DONE")
+
+
+def _push_texture_option() -> str | None:
+    """The ``PushConfig`` field that runs a texture model on every frame, if the push flight
+    has one."""
+    from aerotact.sim.push import PushConfig
+
+    names = {f.name for f in fields(PushConfig)}
+    for cand in ("texture_model", "texture_model_path"):
+        if cand in names:
+            return cand
+    return None
+
+
+def bench_push_texture(fx: Fixtures, ctx: BenchContext) -> None:
+    """The push flight with the texture CNN (paper input 120 x 160, onnxruntime fp32, one
+    thread) on every frame. Flown with it when ``PushConfig`` offers a texture model;
+    otherwise *estimated*: the full-image flight's wall time plus the CNN's median per-frame
+    time times the number of frames (labelled ``estimated``)."""
+    from aerotact.perception.texture import OnnxTextureModel
+
+    hw = (120, 160)
+    models = fx.texture_models(hw)
+    opt = _push_texture_option()
+    est = fx.push_estimator
+    rtf, sim, wall = [], [], []
+    if opt is not None:
+        with pinned(ctx.cpu):
+            for r in range(ctx.flight_repeat):
+                ctx.progress(f"flight push with texture CNN {r + 1}/{ctx.flight_repeat}")
+                res, sim_s = _fly_push_once(fx, seed=r, **{opt: str(models["onnx"])})
+                rtf.append(res.metrics["real_time_factor"])
+                sim.append(sim_s)
+                wall.append(res.wall_s)
+        ctx.result["flights"]["push_texture"] = _flight_entry(
+            rtf, sim, wall, cpu=ctx.cpu, threads=1, force_estimator=est.name, texture_model="onnx_120x160",
+            estimated=False)
+        return
+    onnx = OnnxTextureModel(models["onnx"], num_threads=1)
+    frames = fx.frames
+    with pinned(ctx.cpu):
+        t_cnn = time_call(lambda i: onnx.predict_proba(frames[i % len(frames)]), ctx.repeat, inner=1)
+        for r in range(ctx.flight_repeat):
+            ctx.progress(f"flight push (+ texture CNN estimate) {r + 1}/{ctx.flight_repeat}")
+            res, sim_s = _fly_push_once(fx, seed=r)
+            n_frames = int(math.floor(sim_s * 30.0)) + 1
+            w = res.wall_s + n_frames * t_cnn.median_ms * 1e-3
+            rtf.append(sim_s / w)
+            sim.append(sim_s)
+            wall.append(w)
+    ctx.result["flights"]["push_texture"] = _flight_entry(
+        rtf, sim, wall, cpu=ctx.cpu, threads=1, force_estimator=est.name, texture_model="onnx_120x160",
+        estimated=True, cnn_ms_per_frame=t_cnn.median_ms,
+        method="push flight wall time + 30 Hz x median CNN time per frame (PushConfig has no texture model yet)")
+
+
+# ---------------------------------------------------------------------- throughput
+
+
+def bench_calibration(fx: Fixtures, ctx: BenchContext) -> None:
+    """Calibration-data generation (``aerotact.datasets.force``, one process): presses per
+    second, each rendered twice (half and full load) and tracked."""
+    _ = fx.calibration  # generated once per run; timed when generated
+    ctx.result["throughput"]["calibration_samples_per_s"] = {
+        "value": fx.n_presses / fx.calibration_s, "samples": fx.n_presses, "wall_s": fx.calibration_s,
+        "workers": 1, "note": "includes building the simulated sensor once (~1 s)"}
+
+
+GROUPS: dict[str, Callable[[Fixtures, BenchContext], None]] = {
+    "allocation": bench_allocation,
+    "controller": bench_controller,
+    "physics": bench_physics,
+    "kf": bench_kf,
+    "render": bench_render,
+    "tracking": bench_tracking,
+    "calibration": bench_calibration,
+    "force": bench_force,
+    "texture": bench_texture,
+    "hover": bench_hover,
+    "push": bench_push,
+    "push_texture": bench_push_texture,
+}

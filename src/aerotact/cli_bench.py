@@ -1,0 +1,81 @@
+"""CLI verb ``aerotact bench``: the benchmark harness (``aerotact.bench``).
+
+A plain typer command function, registered in ``aerotact.cli`` as::
+
+    app.command("bench")(cli_bench.bench)
+
+``--json`` prints exactly one JSON object on stdout (schema in ``aerotact.bench``); progress
+goes to stderr; bad input prints ``error: ...`` on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from aerotact.cli_common import _emit, _fail, _jsonable
+
+__all__ = ["bench"]
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(f"[bench] {msg}\n")
+    sys.stderr.flush()
+
+
+def _table(res: dict) -> str:
+    lines = [f"{'stage':38s} {'median ms':>10s} {'p90 ms':>10s} {'n':>7s}"]
+    for name, s in res["stages"].items():
+        lines.append(f"{name:38s} {s['median_ms']:10.3f} {s['p90_ms']:10.3f} {s['n']:7d}")
+    for name, f in res["flights"].items():
+        est = " (estimated)" if f.get("estimated") else ""
+        lines.append(f"flight {name:31s} RTF {f['real_time_factor']:6.2f}  sim {f['sim_s']:.1f} s  "
+                     f"wall {f['wall_s']:.2f} s{est}")
+    for name, t in res["throughput"].items():
+        lines.append(f"throughput {name:27s} {t['value']:.1f}")
+    for name, c in res["comparisons"].items():
+        lines.append(f"ratio {name:32s} {c['ratio']:.2f}")
+    for name, b in res["budgets"].items():
+        lines.append(f"budget {name:31s} {b['value']:.3f} vs {b['limit']:g} {b['unit']}: "
+                     f"{'met' if b['met'] else 'NOT met'}")
+    return "\n".join(lines)
+
+
+def bench(
+    only: Optional[List[str]] = typer.Option(
+        None, "--only", help="Stage group(s) to run (repeat the flag or separate by commas); default: all. "
+        "Groups: allocation, controller, physics, kf, render, tracking, calibration, force, texture, "
+        "hover, push, push_texture."),
+    repeat: int = typer.Option(20, "--repeat", help="Timed samples per stage (flights: min(repeat, 3) flights)."),
+    cpu: Optional[int] = typer.Option(None, "--cpu", help="CPU for the single-core parts (default: 1 if allowed)."),
+    no_pin: bool = typer.Option(False, "--no-pin", help="Do not pin the single-core parts to a CPU."),
+    force_model: Optional[Path] = typer.Option(None, "--force-model", help="Trained force model to time (and fly)."),
+    texture_model: Optional[Path] = typer.Option(None, "--texture-model", help="Trained texture model (.pt or .onnx)."),
+    presses: int = typer.Option(300, "--presses", help="Calibration presses for the on-the-fly force models."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Also write the JSON object to this file."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Time every stage (median/p90 per call after warm-up) and the flights' real-time factor."""
+    from aerotact.bench import run_bench
+
+    groups = [g.strip() for item in (only or []) for g in item.split(",") if g.strip()] or None
+    try:
+        if out is not None and out.is_dir():
+            raise ValueError(f"--out {str(out)!r} is a folder; give a file name such as bench.json")
+        res = run_bench(groups, repeat=repeat, cpu=None if no_pin else (cpu if cpu is not None else "auto"),
+                        force_model=force_model, texture_model=texture_model, n_presses=presses, progress=_say)
+    except (ValueError, FileNotFoundError) as exc:
+        _fail(exc)
+    if out is not None:
+        import json
+
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(_jsonable(res), indent=2) + "\n")
+        _say(f"wrote {out}")
+    if as_json:
+        _emit(res)
+        return
+    typer.echo(_table(res))

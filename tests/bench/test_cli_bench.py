@@ -1,0 +1,63 @@
+"""``aerotact bench``: the JSON schema on a small group, group selection, input errors."""
+
+import json
+
+from typer.testing import CliRunner
+
+from aerotact.bench import GROUPS, run_bench
+from aerotact.cli import app
+
+runner = CliRunner()
+
+
+def _check_stage(s):
+    assert set(s) == {"median_ms", "p90_ms", "n"}
+    assert 0 < s["median_ms"] <= s["p90_ms"] and s["n"] >= 2
+
+
+def test_bench_allocation_json_schema(tmp_path):
+    out = tmp_path / "bench.json"
+    r = runner.invoke(app, ["bench", "--only", "allocation", "--repeat", "2", "--json", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert {"machine", "stages", "flights", "throughput", "comparisons", "budgets"} <= set(d)
+    assert d["groups"] == ["allocation"] and d["repeat"] == 2
+    assert {"python", "cpus", "numpy"} <= set(d["machine"])
+    assert set(d["stages"]) == {"allocation_exact", "allocation_saturated"}
+    for s in d["stages"].values():
+        _check_stage(s)
+    assert d["flights"] == {} and d["throughput"] == {}
+    assert json.loads(out.read_text())["stages"].keys() == d["stages"].keys()
+
+
+def test_bench_several_groups_comma_or_repeated_flag():
+    r = runner.invoke(app, ["bench", "--only", "kf,controller", "--only", "physics", "--repeat", "2", "--json",
+                            "--no-pin"])
+    d = json.loads(r.stdout)
+    assert d["groups"] == ["kf", "controller", "physics"]
+    assert {"kf_fusion_ft_update", "kf_fusion_tactile_update", "kf_predict_update_n3", "controller_step",
+            "controller_hybrid_chain", "physics_step", "ft_read"} <= set(d["stages"])
+    for s in d["stages"].values():
+        _check_stage(s)
+
+
+def test_bench_table_without_json():
+    r = runner.invoke(app, ["bench", "--only", "allocation", "--repeat", "2"])
+    assert r.exit_code == 0, r.output
+    assert "allocation_exact" in r.stdout and "median ms" in r.stdout
+
+
+def test_bench_errors_name_the_bad_value():
+    r = runner.invoke(app, ["bench", "--only", "warp_drive", "--json"])
+    assert r.exit_code == 2
+    assert "warp_drive" in r.output and "allocation" in r.output
+    r = runner.invoke(app, ["bench", "--only", "allocation", "--repeat", "0", "--json"])
+    assert r.exit_code == 2 and "repeat=0" in r.output
+    r = runner.invoke(app, ["bench", "--only", "push", "--force-model", "/nonexistent/knn.force", "--json"])
+    assert r.exit_code == 2 and "/nonexistent/knn.force" in r.output
+
+
+def test_run_bench_budgets_only_for_measured_entries():
+    d = run_bench(["allocation"], repeat=2, cpu=None)
+    assert d["budgets"] == {}
+    assert list(GROUPS)[:3] == ["allocation", "controller", "physics"]

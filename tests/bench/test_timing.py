@@ -1,0 +1,68 @@
+"""The harness's timing helpers: statistics, call counts, side-by-side runs, pinning."""
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+from aerotact.bench import Timing, pinned, summarize, time_call, time_side_by_side
+
+
+def test_summarize_median_p90_in_ms():
+    t = summarize([0.001, 0.002, 0.003, 0.004, 0.010], calls_per_sample=4)
+    assert isinstance(t, Timing)
+    assert t.median_ms == pytest.approx(3.0)
+    assert t.p90_ms == pytest.approx(np.percentile([1, 2, 3, 4, 10], 90))
+    assert t.n == 20
+    assert t.as_dict() == {"median_ms": t.median_ms, "p90_ms": t.p90_ms, "n": 20}
+
+
+def test_summarize_rejects_empty_and_bad_counts():
+    with pytest.raises(ValueError, match="repeat must be >= 1"):
+        summarize([])
+    with pytest.raises(ValueError, match="calls_per_sample=0"):
+        summarize([0.1], 0)
+
+
+def test_time_call_counts_calls_and_excludes_warmup():
+    seen = []
+    t = time_call(seen.append, repeat=4, inner=3, warmup=2)
+    assert t.n == 12
+    assert seen == list(range(14))  # running index: warm-up 0, 1, then the timed calls
+    with pytest.raises(ValueError, match="repeat=0"):
+        time_call(seen.append, repeat=0)
+
+
+def test_time_call_measures_a_known_sleep():
+    t = time_call(lambda i: time.sleep(0.002), repeat=5, inner=1, warmup=1)
+    assert 1.9 <= t.median_ms < 20.0 and t.p90_ms >= t.median_ms
+
+
+def test_side_by_side_times_each_contender_with_its_own_inner():
+    calls = {"a": 0, "b": 0}
+
+    def a(i):
+        calls["a"] += 1
+
+    def b(i):
+        calls["b"] += 1
+        time.sleep(0.001)
+
+    res = time_side_by_side({"a": a, "b": b}, repeat=3, warmup=1)
+    assert set(res) == {"a", "b"}
+    assert res["a"].n >= res["b"].n >= 3
+    assert res["b"].median_ms > res["a"].median_ms
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs Linux affinity")
+def test_pinned_restores_affinity_and_rejects_foreign_cpus():
+    before = os.sched_getaffinity(0)
+    cpu = max(before)
+    with pinned(cpu):
+        assert os.sched_getaffinity(0) == {cpu}
+    assert os.sched_getaffinity(0) == before
+    with pytest.raises(ValueError, match="allowed"):
+        with pinned(10_000):
+            pass
+    assert os.sched_getaffinity(0) == before
