@@ -679,6 +679,10 @@ dataset_app.command("texture")(cli_texture.dataset_texture)
 train_app.command("texture")(cli_texture.train_texture)
 eval_app.command("texture")(cli_texture.eval_texture)
 
+from aerotact import cli_logs  # noqa: E402
+
+app.command("replay")(cli_logs.replay)
+
 from aerotact import cli_bench  # noqa: E402  (uses cli_common)
 
 app.command("bench")(cli_bench.bench)
