@@ -92,6 +92,8 @@ class ContactForceFilter:
         self.bias_of = "tactile" if (config.tactile_bias and both) else ("ft" if (config.ft_bias and both) else "")
         n = 6 if self.bias_of else 3
         P0 = np.diag([25.0] * 3 + [config.sigma_bias0_n**2] * (n - 3))
+        # Process noise per second, diag(q_F^2 I, q_b^2 I): Q = Q_rate dt.
+        self._Q_rate = np.diag([config.q_force_n_sqrt_s**2] * 3 + [config.q_bias_n_sqrt_s**2] * (n - 3))
         self.kf = KalmanFilter(np.zeros(n), P0)
         self.t = t0
         self.n = n
@@ -112,12 +114,9 @@ class ContactForceFilter:
         dt = t - self.t
         if dt <= 0:
             return
-        c = self.config
-        q = np.full(self.n, c.q_force_n_sqrt_s**2 * dt)
-        if self.n == 6:
-            q[3:] = c.q_bias_n_sqrt_s**2 * dt
-        # F = I (constant force and bias), Q = diag(q)
-        self.kf.P = self.kf.P + np.diag(q)
+        # F = I (constant force and bias), Q = diag(q) dt (the same products as
+        # np.diag(q * dt): zeros off the diagonal)
+        self.kf.P = self.kf.P + self._Q_rate * dt
         self.t = t
 
     def _ft_update(self, z: np.ndarray) -> None:
@@ -129,7 +128,7 @@ class ContactForceFilter:
         """Fuse an F/T contact-force measurement taken at ``t`` (None or non-finite: skip)."""
         if not self.use_ft:
             return
-        if force_E is None or not np.all(np.isfinite(force_E)):
+        if force_E is None or not np.isfinite(force_E).all():
             self.skipped["ft"] += 1
             self._predict_to(t)
             return

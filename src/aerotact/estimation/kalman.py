@@ -21,6 +21,30 @@ import numpy as np
 
 __all__ = ["KalmanFilter", "Innovation"]
 
+try:
+    # The LAPACK gesv gufuncs behind np.linalg.solve. Called directly they give the same
+    # result bit for bit without its argument checks, which cost ~4 us of the ~5 us of a
+    # 3 x 3 solve (the fusion filter runs ~600 of these per simulated second).
+    from numpy.linalg import _umath_linalg as _ulinalg
+
+    _GESV, _GESV1 = _ulinalg.solve, _ulinalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - a NumPy without them
+    _GESV = _GESV1 = None
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for float64 ``a`` (m, m) and ``b`` (m,) or (m, k).
+
+    Raises ``numpy.linalg.LinAlgError`` for a singular ``a``, as ``np.linalg.solve`` does.
+    """
+    if _GESV is None:
+        return np.linalg.solve(a, b)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore", under="ignore"):
+        x = (_GESV1 if b.ndim == 1 else _GESV)(a, b)
+    if not np.isfinite(x).all():
+        return np.linalg.solve(a, b)  # singular (or non-finite input): its error, its message
+    return x
+
 
 @dataclass(frozen=True)
 class Innovation:
@@ -87,20 +111,20 @@ class KalmanFilter:
         z = np.asarray(z, dtype=float).reshape(-1)
         H = np.asarray(H, dtype=float)
         R = np.asarray(R, dtype=float)
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(R))):
+        if not (np.isfinite(z).all() and np.isfinite(R).all()):
             raise ValueError(f"measurement {z.tolist()} or its covariance is not finite")
         # y = z - H x-,  S = H P- H^T + R
         y = z - H @ self.x
         PHt = self.P @ H.T
         S = H @ PHt + R
         # K = P- H^T S^-1   (solve rather than invert)
-        K = np.linalg.solve(S.T, PHt.T).T
+        K = _solve(S.T, PHt.T).T
         # x = x- + K y
         self.x = self.x + K @ y
         # P = (I - K H) P- (I - K H)^T + K R K^T
         A = self._I - K @ H
         self.P = A @ self.P @ A.T + K @ R @ K.T
-        nis = float(y @ np.linalg.solve(S, y))
+        nis = float(y @ _solve(S, y))
         return Innovation(y, S, nis)
 
     def copy(self) -> KalmanFilter:

@@ -55,6 +55,7 @@ class FtSensor:
     dt : float
         Sample period [s] (the physics step).
     rng : numpy.random.Generator
+        Owned by the sensor from here on (its noise is drawn in blocks, see ``read``).
     """
 
     def __init__(
@@ -76,6 +77,20 @@ class FtSensor:
         self._phase = rng.uniform(0, 2 * math.pi, n_rotors)
         self.bias = np.zeros(6)
         self._sq_dt = math.sqrt(self.dt)
+        c = config
+        # Per-axis factors of the 12 standard normals of a sample: white noise (force, torque)
+        # then bias increments (force, torque); the products are the ones the per-axis
+        # formulas in the module docstring compute.
+        self._white_std = np.array([c.force_noise_n] * 3 + [c.torque_noise_nm] * 3)
+        self._walk_std = np.array([c.bias_walk_n_sqrt_s * self._sq_dt] * 3 + [c.bias_walk_nm_sqrt_s * self._sq_dt] * 3)
+        # The normals are drawn a block of samples at a time: the same numbers as one draw
+        # per sample (NumPy fills arrays from the stream in order), at a fraction of the
+        # per-call cost at 1 kHz. The generator belongs to this sensor: anything else
+        # drawing from it would see the stream advanced by up to a block.
+        self._noise = np.empty((0, 12))
+        self._k = 0
+
+    _BLOCK = 1024  # samples of noise drawn at once
 
     def read(self, truth: BaseWrench, rotor_speed_rad_s: np.ndarray) -> BaseWrench:
         """One sample from the true base wrench and the present rotor speeds."""
@@ -84,9 +99,14 @@ class FtSensor:
         self._phase = (self._phase + w * self.dt) % (2 * math.pi)
         amp = c.vibration_m_s2 * (w / self.w_hover) ** 2 * np.sin(self._phase)
         f_vib = self.m_rod * (amp @ self._dirs)
-        n = self._rng.normal(size=12)
-        self.bias[:3] += c.bias_walk_n_sqrt_s * self._sq_dt * n[6:9]
-        self.bias[3:] += c.bias_walk_nm_sqrt_s * self._sq_dt * n[9:12]
-        force = truth.force + f_vib + c.force_noise_n * n[:3] + self.bias[:3]
-        torque = truth.torque + c.torque_noise_nm * n[3:6] + self.bias[3:]
+        if self._k == len(self._noise):
+            self._noise = self._rng.normal(size=(self._BLOCK, 12))
+            self._k = 0
+        n = self._noise[self._k]
+        self._k += 1
+        # bias random walk: b += sigma_walk sqrt(dt) n
+        self.bias += self._walk_std * n[6:12]
+        white = self._white_std * n[:6]
+        force = truth.force + f_vib + white[:3] + self.bias[:3]
+        torque = truth.torque + white[3:] + self.bias[3:]
         return BaseWrench(truth.t, force, torque)

@@ -389,32 +389,48 @@ class GelContactModel:
         a_m: float,
         p0: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height (mm), pressure (Pa) and contact mask, (H, W) each.
+
+        The deformation reaches every pixel (the exterior Hertz solution is damped, never
+        zero), so the height is computed on the whole view; everything else -- pressure,
+        texture imprint, contact mask -- is zero outside the contact disc r < a and is
+        computed on the disc's bounding box only (plus the imprint blur's reach), with the
+        same float32 arithmetic element by element: the result is the full-frame one bit for
+        bit (checked in the tests), at about half the cost.
+        """
         cfg = self.config
         R = cfg.gel_radius_mm
         a = a_m * 1e3
         d = d_m * 1e3
         ell = cfg.decay_length_mm
         r = np.hypot(self.x_mm - centre_mm[0], self.y_mm - centre_mm[1])
-        inside = r < a
+        inside_full = r < a
         # Hertz surface deformation: d - r^2/(2R) inside; (1/(pi R)) [(2a^2 - r^2) asin(a/r)
         # + a sqrt(r^2 - a^2)] outside, damped by exp(-((r - a)/l)^2) (thin bonded layer).
         r_out = np.maximum(r, a)
         w_out = ((2 * a * a - r_out**2) * np.arcsin(np.minimum(a / r_out, 1.0)) + a * np.sqrt(np.maximum(r_out**2 - a * a, 0.0))) / (np.pi * R)
         w_out *= np.exp(-(((r_out - a) / ell) ** 2))
-        height = np.where(inside, d - r**2 / (2 * R), w_out).astype(np.float32)
-        # Hertz pressure p0 sqrt(1 - r^2/a^2).
+        height = np.where(inside_full, d - r**2 / (2 * R), w_out).astype(np.float32)
+        pressure = np.zeros(cfg.shape, np.float32)
+        mask_full = np.zeros(cfg.shape, bool)
+        box = self._contact_box(centre_mm, a, t is not None)
+        if box is None:
+            return height, pressure, mask_full
+        r = r[box]
+        inside = inside_full[box]
+        # Hertz pressure p0 sqrt(1 - r^2/a^2) (zero outside the disc).
         p_hertz = p0 * np.sqrt(np.clip(1.0 - (r / a) ** 2, 0.0, None))
-        mask = inside.copy()
+        mask = inside
 
         if t is not None and inside.any():
-            t32 = t.astype(np.float32)
+            t32 = t[box].astype(np.float32)
             t_in = t32[inside]
             t_max = float(t_in.max())
             span = float(t_max - t_in.min())
             if span > 0.0:
                 # Full-contact pressure p_full = E* s / 2 (s: 90th-percentile relief slope).
                 gy, gx = np.gradient(t32, cfg.pixel_pitch_mm)
-                slope = float(np.percentile(np.hypot(gx, gy)[inside], 90.0))
+                slope = float(np.percentile(np.hypot(gx[inside], gy[inside]), 90.0))
                 p_full = 0.5 * cfg.effective_modulus_pa * max(slope, 1e-6)
                 # Lowest relief level the gel reaches: L = t_max - (p / p_full) span.
                 level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
@@ -426,15 +442,49 @@ class GelContactModel:
                 imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
                 sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
                 if sigma_px > 0.05:
-                    imprint = cv2.GaussianBlur(imprint, (0, 0), sigma_px)
-                height = np.where(inside, np.maximum(height + imprint, 0.0), height).astype(np.float32)
+                    # Blurred in place in a whole-view buffer, not as a crop: OpenCV's SIMD
+                    # row/column passes round a pixel the same way only at the same image
+                    # position (a crop moves pixels between vector lanes and the scalar tail,
+                    # 1 ulp apart). Pixels outside the box stay zero; they are beyond the
+                    # kernel's reach of every pixel of the disc, whose values alone are used.
+                    buf = np.zeros(cfg.shape, np.float32)
+                    buf[box] = imprint
+                    imprint = cv2.GaussianBlur(buf, (0, 0), sigma_px)[box]
+                hb = height[box]
+                height[box] = np.where(inside, np.maximum(hb + imprint, 0.0), hb)
                 mask = inside & (t32 >= level - 1e-4)
-        pressure = np.where(mask, p_hertz, 0.0)
+        mask_full[box] = mask
+        pressure[box] = np.where(mask, p_hertz, 0.0)
+        # (summed over the whole view, zeros included: the same float32 sum as before the crop)
         total = float(pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
         if total > 0.0:
             # Load balance: the pressure carried where the gel touches sums to the force.
             pressure *= force / total
-        return height, pressure.astype(np.float32), mask
+        return height, pressure, mask_full
+
+    def _contact_box(
+        self, centre_mm: tuple[float, float], a_mm: float, textured: bool
+    ) -> tuple[slice, slice] | None:
+        """Pixel box (rows, cols) holding every pixel with r < a, grown by the reach of the
+        imprint blur (and one pixel for the relief gradient) on a textured wall; None when
+        the disc misses the view."""
+        cfg = self.config
+        h, w = cfg.shape
+        p = cfg.pixel_pitch_mm
+        margin = 2  # rounding of the disc edge
+        if textured:
+            sigma_px = cfg.imprint_blur_mm / p
+            # OpenCV's float kernel reaches round(4 sigma) px (ksize = round(8 sigma + 1) | 1).
+            margin += max(1, int(round(8.0 * sigma_px + 1.0)) // 2 + 1) if sigma_px > 0.05 else 1
+        # pixel centres: x = (col - (w - 1) / 2) p
+        c0 = int(np.floor((centre_mm[0] - a_mm) / p + 0.5 * (w - 1))) - margin
+        c1 = int(np.ceil((centre_mm[0] + a_mm) / p + 0.5 * (w - 1))) + margin + 1
+        r0 = int(np.floor((centre_mm[1] - a_mm) / p + 0.5 * (h - 1))) - margin
+        r1 = int(np.ceil((centre_mm[1] + a_mm) / p + 0.5 * (h - 1))) + margin + 1
+        c0, c1, r0, r1 = max(c0, 0), min(c1, w), max(r0, 0), min(r1, h)
+        if c0 >= c1 or r0 >= r1:
+            return None
+        return slice(r0, r1), slice(c0, c1)
 
     # ---- in-plane displacement -----------------------------------------------------------------
     def _displacement(

@@ -32,6 +32,8 @@ Renderers
 * Then a slight Gaussian blur (optics) and Gaussian camera noise (a random slice of a
   precomputed, seeded noise bank: cheap and statistically white within a frame), rounded
   and saturated to uint8.
+* Without contact the frame before the noise depends on the markers alone; it is kept for
+  the last marker set, so a no-contact frame costs the noise and the rounding only.
 
 ``"taxim"`` (:mod:`~aerotact.sensors.gelsight.taxim_renderer`): Taxim's calibrated optics of a
 real GelSight with the same marker overlay; ``pip install aerotact[taxim]``.
@@ -169,6 +171,8 @@ class FastRenderer:
         if radii.ndim != 1 or not np.all(np.isfinite(radii)) or np.any(radii <= 0):
             raise ValueError(f"marker_radius_px must be a 1-D array of positive radii in px, got {radii!r}")
         self._build_marker_kernels(radii, rng)
+        # (markers, optical frame before noise) of the last no-contact render
+        self._no_contact: tuple[np.ndarray, np.ndarray] | None = None
 
     # ---- shading ----------------------------------------------------------------------------
     def _shading(self, surface_mm: np.ndarray) -> np.ndarray:
@@ -221,16 +225,18 @@ class FastRenderer:
             grain *= cfg.marker_grain / max(float(grain.std()), 1e-9)
             kernels[i] = ndtr((r_theta - rho) / edge) * (1.0 + grain)[None, None]
         self._kernels = kernels.reshape(n, ph, ph, k * k)
-        self._kernel_offsets = (grid[:, None] * self._shape[1] + grid[None, :]).astype(np.int64).ravel()
-        self._kernel_dy = np.repeat(grid, k).astype(np.int64)
-        self._kernel_dx = np.tile(grid, k).astype(np.int64)
 
     def _marker_coverage(self, marker_px: np.ndarray) -> np.ndarray:
-        """Fraction of each pixel covered by a marker, (H, W) float32 in [0, 1]."""
+        """Fraction of each pixel covered by a marker, (H, W) float32 in [0, 1].
+
+        The max over markers of their kernels, taken kernel by kernel on its (clipped)
+        square of the image: max is exact in any order, so this is the same array as one
+        scatter-max over all kernel pixels, without the 40k-element index arithmetic.
+        """
         h, w = self._shape
-        cov = np.zeros(h * w, np.float32)
+        cov = np.zeros((h, w), np.float32)
         if len(marker_px) == 0:
-            return cov.reshape(h, w)
+            return cov
         ph = _SUBPIXEL_PHASES
         q = np.round(marker_px * ph).astype(np.int64)  # position in 1/ph px
         base = q // ph
@@ -240,18 +246,18 @@ class FastRenderer:
         keep = (base[:, 0] > -half - 1) & (base[:, 0] < w + half) & (base[:, 1] > -half - 1) & (base[:, 1] < h + half)
         idx = np.flatnonzero(keep)
         if idx.size == 0:
-            return cov.reshape(h, w)
+            return cov
+        k = 2 * half + 1
         n_kernels = self._kernels.shape[0]
-        vals = self._kernels[idx % n_kernels, frac[idx, 1], frac[idx, 0]]  # (M, k*k)
-        cols = base[idx, 0:1] + self._kernel_dx[None, :]
-        rows = base[idx, 1:2] + self._kernel_dy[None, :]
-        inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
-        flat = rows * w + cols
-        if inside.all():
-            np.maximum.at(cov, flat.ravel(), vals.ravel())
-        else:
-            np.maximum.at(cov, flat[inside], vals[inside])
-        return cov.reshape(h, w)
+        kern = self._kernels[idx % n_kernels, frac[idx, 1], frac[idx, 0]].reshape(-1, k, k)  # (M, k, k)
+        left = (base[idx, 0] - half).tolist()  # column of each kernel's first column
+        top = (base[idx, 1] - half).tolist()
+        for i, (c0, r0) in enumerate(zip(left, top)):
+            i0, j0 = max(0, -r0), max(0, -c0)
+            i1, j1 = min(k, h - r0), min(k, w - c0)
+            blk = cov[r0 + i0 : r0 + i1, c0 + j0 : c0 + j1]
+            np.maximum(blk, kern[i, i0:i1, j0:j1], out=blk)
+        return cov
 
     # ---- frame ------------------------------------------------------------------------------
     def render(
@@ -259,14 +265,25 @@ class FastRenderer:
     ) -> np.ndarray:
         """Render one RGB frame; see :meth:`Renderer.render`."""
         markers = check_frame_inputs(state, marker_px, self._shape)
+        if not state.in_contact:
+            # Without contact the frame before noise depends on the markers alone: kept for
+            # the last marker set (the no-contact frames of a flight all show the reference).
+            cached = self._no_contact
+            if cached is None or cached[0].shape != markers.shape or not np.array_equal(cached[0], markers):
+                cached = (markers.copy(), self.optics(self.background.copy(), markers))
+                self._no_contact = cached
+            return self.camera(cached[1].copy(), rng)
         img = self.background.copy()
-        if state.in_contact:
-            self._add_contact_shading(img, state.height_mm)
+        self._add_contact_shading(img, state.height_mm)
         return self.finish(img, markers, rng)
 
     def finish(self, img: np.ndarray, markers: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Markers, optics blur and camera noise on a shaded float32 frame; returns uint8.
         Shared by every renderer so that markers and noise look the same whatever the shading."""
+        return self.camera(self.optics(img, markers), rng)
+
+    def optics(self, img: np.ndarray, markers: np.ndarray) -> np.ndarray:
+        """Markers and optics blur on a shaded float32 frame (modified in place); float32."""
         cfg = self.config
         if len(markers):
             cov = self._marker_coverage(markers)
@@ -275,6 +292,11 @@ class FastRenderer:
             cv2.multiply(img, transmission, dst=img)
         if cfg.blur_sigma_px > 0.05:
             img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)
+        return img
+
+    def camera(self, img: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Camera noise (in place) and rounding to uint8 of an optical float32 frame."""
+        cfg = self.config
         if rng is not None and cfg.noise_std_dn > 0:
             size = img.size
             start = int(rng.integers(0, self._noise_bank.size - size))

@@ -1,0 +1,91 @@
+"""Before/after: the same bench groups on two source trees, interleaved, in one run.
+
+Each round runs the harness (``aerotact.bench.run_bench``, as ``aerotact bench --only GROUPS``) once on the baseline tree and once
+on this checkout (alternating which goes first), each in a fresh process, and reports per
+entry the median over rounds of both and their ratio (before / after). Interleaving keeps a
+burst of load on this shared machine from landing on one side only.
+
+The baseline is a plain source tree, e.g. the last commit before a change::
+
+    mkdir -p /tmp/base && git archive HEAD~1 src | tar -x -C /tmp/base
+    python benchmarks/ab.py --base /tmp/base/src --only render push --rounds 3
+
+The harness itself (``src/aerotact/bench``) is copied from this checkout into the baseline
+tree when that has none, so both sides are measured by the same code. Prints one JSON
+object on stdout; progress on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent / "src"
+
+
+# Runs the harness without the CLI (a baseline's cli.py may not have the bench verb).
+_RUNNER = """
+import json, sys
+from aerotact.bench import run_bench
+a = json.loads(sys.argv[1])
+res = run_bench(a["only"], repeat=a["repeat"], force_model=a.get("force_model"))
+print(json.dumps(res, default=float))
+"""
+
+
+def _run(src: Path, args: dict) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
+    cmd = [sys.executable, "-c", _RUNNER, json.dumps(args)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"bench failed on {src}:\n{out.stderr[-3000:]}")
+    return json.loads(out.stdout)
+
+
+def _entries(res: dict) -> dict[str, float]:
+    e = {f"stages.{k}.median_ms": v["median_ms"] for k, v in res["stages"].items()}
+    e.update({f"flights.{k}.real_time_factor": v["real_time_factor"] for k, v in res["flights"].items()})
+    e.update({f"flights.{k}.wall_s": v["wall_s"] for k, v in res["flights"].items()})
+    return e
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--base", required=True, type=Path, help="Baseline source folder (holds aerotact/).")
+    ap.add_argument("--after", type=Path, default=HERE,
+                    help="Tree measured as 'after' (default: this checkout's src).")
+    ap.add_argument("--only", nargs="+", required=True, help="Bench groups.")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=10, help="Samples per stage within a run.")
+    ap.add_argument("--force-model", default=None, help="Passed to both sides (skips fitting).")
+    a = ap.parse_args()
+    base, after = a.base.resolve(), a.after.resolve()
+    for tree in (base, after):
+        if not (tree / "aerotact").is_dir():
+            raise SystemExit(f"{str(tree)!r} has no aerotact/ package folder")
+        if not (tree / "aerotact" / "bench").is_dir():
+            shutil.copytree(HERE / "aerotact" / "bench", tree / "aerotact" / "bench")
+    args = {"only": a.only, "repeat": a.repeat, "force_model": a.force_model}
+    runs: dict[str, list[dict]] = {"before": [], "after": []}
+    for r in range(a.rounds):
+        order = [("before", base), ("after", after)] if r % 2 == 0 else [("after", after), ("before", base)]
+        for name, src in order:
+            sys.stderr.write(f"[ab] round {r + 1}/{a.rounds}: {name}\n")
+            runs[name].append(_entries(_run(src, args)))
+    keys = [k for k in runs["after"][0] if k in runs["before"][0]]
+    out = {}
+    for k in keys:
+        b = statistics.median(x[k] for x in runs["before"])
+        f = statistics.median(x[k] for x in runs["after"])
+        out[k] = {"before": b, "after": f, "before_over_after": b / f if f else None}
+    print(json.dumps({"base": str(base), "after": str(after), "rounds": a.rounds, "groups": a.only, "entries": out}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

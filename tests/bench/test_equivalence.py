@@ -1,0 +1,157 @@
+"""The speed-ups of docs/performance.md change no result: each optimised path against the
+straightforward formulation it replaced, bit for bit."""
+
+import cv2
+import numpy as np
+import pytest
+
+from aerotact.estimation.kalman import KalmanFilter
+from aerotact.sensors.ft import FtConfig, FtSensor
+from aerotact.sensors.gelsight import GelContact, GelSightConfig, GelSightModel, make_texture, sample_patch
+from aerotact.sensors.gelsight.contact import GelContactModel
+from aerotact.types import BaseWrench
+
+
+def _normal_fields_full_frame(model: GelContactModel, t, force, centre_mm, d_m, a_m, p0):
+    """The whole-view formulation of GelContactModel._normal_fields (before the crop)."""
+    cfg = model.config
+    R, a, d, ell = cfg.gel_radius_mm, a_m * 1e3, d_m * 1e3, cfg.decay_length_mm
+    r = np.hypot(model.x_mm - centre_mm[0], model.y_mm - centre_mm[1])
+    inside = r < a
+    r_out = np.maximum(r, a)
+    w_out = ((2 * a * a - r_out**2) * np.arcsin(np.minimum(a / r_out, 1.0))
+             + a * np.sqrt(np.maximum(r_out**2 - a * a, 0.0))) / (np.pi * R)
+    w_out *= np.exp(-(((r_out - a) / ell) ** 2))
+    height = np.where(inside, d - r**2 / (2 * R), w_out).astype(np.float32)
+    p_hertz = p0 * np.sqrt(np.clip(1.0 - (r / a) ** 2, 0.0, None))
+    mask = inside.copy()
+    if t is not None and inside.any():
+        t32 = t.astype(np.float32)
+        t_in = t32[inside]
+        t_max = float(t_in.max())
+        span = float(t_max - t_in.min())
+        if span > 0.0:
+            gy, gx = np.gradient(t32, cfg.pixel_pitch_mm)
+            slope = float(np.percentile(np.hypot(gx, gy)[inside], 90.0))
+            p_full = 0.5 * cfg.effective_modulus_pa * max(slope, 1e-6)
+            level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
+            touched = np.maximum(t32, level)
+            table_l = np.linspace(t_max - span, t_max, 33, dtype=np.float32)
+            table_mean = np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)
+            imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
+            sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
+            if sigma_px > 0.05:
+                imprint = cv2.GaussianBlur(imprint, (0, 0), sigma_px)
+            height = np.where(inside, np.maximum(height + imprint, 0.0), height).astype(np.float32)
+            mask = inside & (t32 >= level - 1e-4)
+    pressure = np.where(mask, p_hertz, 0.0)
+    total = float(pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
+    if total > 0.0:
+        pressure *= force / total
+    return height, pressure.astype(np.float32), mask
+
+
+@pytest.mark.parametrize("cfg_kw", [{}, {"imprint_blur_mm": 0.3}, {"imprint_blur_mm": 0.0},
+                                    {"width_px": 160, "height_px": 120, "pixel_pitch_mm": 0.11}])
+def test_contact_fields_on_the_disc_box_equal_the_full_frame(cfg_kw):
+    cfg = GelSightConfig(**cfg_kw)
+    model = GelContactModel(cfg)
+    rng = np.random.default_rng(0)
+    tile = make_texture("diamond_vinyl", np.random.default_rng(3), 40.0, cfg.pixel_pitch_mm)
+    for i in range(12):
+        tex = None if i % 3 == 0 else sample_patch(tile, cfg.pixel_pitch_mm, tuple(rng.uniform(0, 40, 2)),
+                                                   float(rng.uniform(-3, 3)), cfg.shape, cfg.pixel_pitch_mm)
+        force = float(rng.choice([0.05, 2.0, 5.0, 15.0, 60.0]))
+        # centres near the middle, near an edge, and off the view (the disc partly outside)
+        centre = (float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2))) if i % 4 else (9.5, -7.0)
+        d_m = model.indentation_m(force)
+        a_m = float(np.sqrt(cfg.gel_radius_mm * 1e-3 * d_m))
+        p0 = 3.0 * force / (2.0 * np.pi * a_m**2)
+        got = model._normal_fields(tex, force, centre, d_m, a_m, p0)
+        want = _normal_fields_full_frame(model, tex, force, centre, d_m, a_m, p0)
+        for g, w in zip(got, want):
+            assert g.dtype == w.dtype and g.shape == w.shape
+            np.testing.assert_array_equal(g, w)
+
+
+def test_marker_coverage_equals_one_scatter_max():
+    m = GelSightModel(GelSightConfig(marker_spacing_mm=0.8, marker_radius_mm=0.3), seed=2)  # kernels overlap
+    r = m.renderer
+    h, w = m.config.shape
+    rng = np.random.default_rng(0)
+    for markers in (m.markers.reference_px,
+                    m.markers.reference_px + rng.normal(0, 3, m.markers.reference_px.shape),
+                    np.array([[-4.0, 10.0], [w + 2.0, 5.0], [30.0, h - 1.0], [-40.0, -40.0]])):
+        ph, half = 8, r._kernel_half
+        q = np.round(markers * ph).astype(np.int64)
+        base = q // ph
+        frac = q - base * ph
+        keep = (base[:, 0] > -half - 1) & (base[:, 0] < w + half) & (base[:, 1] > -half - 1) & (base[:, 1] < h + half)
+        idx = np.flatnonzero(keep)
+        grid = np.arange(2 * half + 1) - half
+        vals = r._kernels[idx % r._kernels.shape[0], frac[idx, 1], frac[idx, 0]]
+        cols = base[idx, 0:1] + np.tile(grid, len(grid))[None, :]
+        rows = base[idx, 1:2] + np.repeat(grid, len(grid))[None, :]
+        inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+        want = np.zeros(h * w, np.float32)
+        np.maximum.at(want, (rows * w + cols)[inside], vals[inside])
+        np.testing.assert_array_equal(r._marker_coverage(markers), want.reshape(h, w))
+
+
+def test_no_contact_frames_from_the_cache_equal_a_fresh_render():
+    m = GelSightModel(seed=5)
+    r = m.renderer
+    state = m.gel_state(None)
+    for markers in (m.markers.reference_px, m.markers.reference_px + 0.5, m.markers.reference_px):
+        for seed in (1, 2):
+            want = r.finish(r.background.copy(), markers, np.random.default_rng(seed))
+            np.testing.assert_array_equal(r.render(state, markers, np.random.default_rng(seed)), want)
+    # a contact frame in between does not disturb it
+    m.frame(GelContact(5.0), np.random.default_rng(0))
+    want = r.finish(r.background.copy(), m.markers.reference_px, None)
+    np.testing.assert_array_equal(r.render(state, m.markers.reference_px, None), want)
+
+
+def test_kalman_update_equals_the_numpy_solve_formulation():
+    rng = np.random.default_rng(1)
+    for n in (1, 3, 6):
+        kf = KalmanFilter(np.zeros(n), np.eye(n))
+        x, P = np.zeros(n), np.eye(n)
+        for _ in range(50):
+            m = int(rng.integers(1, n + 1))
+            H, R, z = rng.normal(size=(m, n)), np.diag(rng.uniform(0.1, 2.0, m)), rng.normal(size=m)
+            inn = kf.update(z, H, R)
+            y = z - H @ x
+            PHt = P @ H.T
+            S = H @ PHt + R
+            K = np.linalg.solve(S.T, PHt.T).T
+            x = x + K @ y
+            A = np.eye(n) - K @ H
+            P = A @ P @ A.T + K @ R @ K.T
+            np.testing.assert_array_equal(kf.x, x)
+            np.testing.assert_array_equal(kf.P, P)
+            assert inn.nis == float(y @ np.linalg.solve(S, y))
+    with pytest.raises(np.linalg.LinAlgError):
+        KalmanFilter(np.zeros(2), np.zeros((2, 2))).update([1.0, 1.0], np.eye(2), np.zeros((2, 2)))
+
+
+def test_ft_noise_drawn_in_blocks_equals_one_draw_per_sample():
+    c = FtConfig()
+    ft = FtSensor(c, 0.315, 480.0, 6, 1 / 1200, np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    d = rng.normal(size=(6, 3))
+    dirs = d / np.linalg.norm(d, axis=1, keepdims=True)
+    phase = rng.uniform(0, 2 * np.pi, 6)
+    bias = np.zeros(6)
+    sq = np.sqrt(1 / 1200)
+    w = np.full(6, 500.0)
+    truth = BaseWrench(0.0, np.array([0.1, 0.2, -3.0]), np.array([0.01, 0.0, 0.02]))
+    for _ in range(FtSensor._BLOCK + 5):  # across a block boundary
+        got = ft.read(truth, w)
+        phase = (phase + w * (1 / 1200)) % (2 * np.pi)
+        f_vib = 0.315 * ((c.vibration_m_s2 * (w / 480.0) ** 2 * np.sin(phase)) @ dirs)
+        n = rng.normal(size=12)
+        bias[:3] += c.bias_walk_n_sqrt_s * sq * n[6:9]
+        bias[3:] += c.bias_walk_nm_sqrt_s * sq * n[9:12]
+        np.testing.assert_array_equal(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
+        np.testing.assert_array_equal(got.torque, truth.torque + c.torque_noise_nm * n[3:6] + bias[3:])
