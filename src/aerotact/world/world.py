@@ -224,6 +224,7 @@ class World:
         display. Raises RuntimeError naming that setting when no context can be made.
         """
         try:
+            _load_llvm_users_first()
             renderer = mujoco.Renderer(self.model, height, width)
         except Exception as exc:  # the GL back-ends raise a variety of types
             raise RuntimeError(
@@ -247,3 +248,21 @@ class World:
 
     def subtree_mass(self) -> float:
         return float(self.model.body_subtreemass[self._body])
+
+
+def _load_llvm_users_first() -> None:
+    """Load triton (PyTorch's compiler, when installed) before the first GL context.
+
+    Mesa's software GL (llvmpipe, what EGL gives on a machine without a GPU) and triton each
+    bring their own LLVM; loading triton *after* Mesa segfaults the process (seen with torch
+    2.14 + Mesa llvmpipe), loading it before is fine. The texture classifier imports torch,
+    which imports triton, so any process that renders a scene and then classifies would crash.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is not None:
+        try:
+            import triton  # noqa: F401
+        except Exception:  # a broken triton is torch's problem, not the renderer's
+            pass
+
