@@ -94,7 +94,7 @@ def scenarios(
         typer.echo(f"{n:12s} {dur}  {r['description']}")
 
 
-DEFAULT_FORCE_MODEL = Path("runs/cache/force_knn.force")
+DEFAULT_FORCE_MODEL = Path("runs/cache/quick/force_knn.force")  # what `make demo` builds
 _PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_undershoot_n", "pos_rmse_mm",
               "pos_std_mm", "contact_time_s", "aborted", "real_time_factor")
 
@@ -112,7 +112,8 @@ def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_
         raise _InputError(f"--force-ref must be a positive force in N, got {force_ref}")
     if not force_model.is_file():
         raise _InputError(
-            f"tactile force model {str(force_model)!r} not found; make it with `aerotact dataset force "
+            f"tactile force model {str(force_model)!r} not found; `make demo` builds the default one, or make it "
+            f"with `aerotact dataset force "
             f"--out runs/cache/force.h5 && aerotact train force --data runs/cache/force.h5 --model knn "
             f"--out {force_model}`"
         )
@@ -434,36 +435,21 @@ def train_force(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Fit a force estimator on a dataset's training split (valid frames only)."""
-    import time
-
     from aerotact.datasets.force import load_dataset
-    from aerotact.perception.evaluate import fit_estimator, force_metrics
-    from aerotact.perception.force import ESTIMATORS, save_model
+    from aerotact.perception.evaluate import train_force_model
+    from aerotact.perception.force import ESTIMATORS
 
     try:
         if model not in ESTIMATORS:
             raise _InputError(f"unknown force estimator {model!r}; known: {', '.join(ESTIMATORS)}")
-        ds = load_dataset(data)
-        tr = ds.train
-        X, F = tr.features[tr.valid], tr.forces[tr.valid]
-        t0 = time.perf_counter()
-        est = fit_estimator(model, X, F, ds.reference_px)
-        fit_s = time.perf_counter() - t0
-        te = ds.test
-        test = force_metrics(est.predict(te.features[te.valid]).force, te.forces[te.valid])
-        out.parent.mkdir(parents=True, exist_ok=True)
-        save_model(est, out, ds.sensor_config, n_markers=len(ds.reference_px),
-                   metadata={"data": str(data), "n_train": int(len(X)), "dataset_meta": ds.meta,
-                             "reference_px": ds.reference_px.tolist(),
-                             "test_rmse_n": test["rmse_n"], "test_rmse_xyz_n": test["rmse_xyz_n"]})
+        r = train_force_model(load_dataset(data), model, out, str(data))
     except (ValueError, _InputError) as exc:
         _fail(exc)
-    res = {"model": model, "out": str(out), "n_train": int(len(X)), "fit_s": fit_s,
-           "test_rmse_n": test["rmse_n"]}
+    res = {k: r[k] for k in ("model", "out", "n_train", "fit_s", "test_rmse_n")}
     if as_json:
         _emit(res)
     else:
-        typer.echo(f"trained {model} on {len(X)} presses in {fit_s:.1f} s -> {out}", err=True)
+        typer.echo(f"trained {model} on {r['n_train']} presses in {r['fit_s']:.1f} s -> {out}", err=True)
 
 
 @eval_app.command("force")
@@ -682,6 +668,11 @@ eval_app.command("texture")(cli_texture.eval_texture)
 from aerotact import cli_logs  # noqa: E402
 
 app.command("replay")(cli_logs.replay)
+
+from aerotact import cli_demo  # noqa: E402  (uses cli_common and cli_logs)
+
+app.command("demo")(cli_demo.demo)
+experiment_app.command("texture-tour")(cli_demo.experiment_texture_tour)
 
 from aerotact import cli_bench  # noqa: E402  (uses cli_common)
 

@@ -27,10 +27,7 @@ import typer
 
 __all__ = ["dataset_texture", "train_texture", "eval_texture", "PRESETS"]
 
-PRESETS = {
-    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3},
-    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
-}
+from aerotact.perception.texture import TRAIN_PRESETS as PRESETS  # noqa: E402
 
 
 from aerotact.cli_common import _InputError, _emit, _fail, _jsonable  # noqa: E402

@@ -83,3 +83,52 @@ def test_supervisor_aborts_on_excess_force_nan_and_contact_loss():
 def test_bad_push_config_rejected():
     with pytest.raises(ValueError, match="force_source"):
         PushConfig(force_source="gps")
+
+
+def test_multi_contact_mission_visits_each_point_without_landing():
+    R_wall = np.eye(3)[:, [1, 2, 0]]
+    pts = np.array([[2.0, -0.4, 1.5], [2.0, 0.4, 1.5]])
+    cfg = MissionConfig(force_time_s=2.0)
+    m = PushMission(cfg, TrajectoryConfig(), np.array([0, 0, 0.25]), pts, R_wall, np.array([0.73, 0, 0]), 0.25)
+    assert m.hover_points.shape == (2, 3)
+    assert m.hover_points[0][1] == pytest.approx(-0.4) and m.hover_points[1][1] == pytest.approx(0.4)
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    assert m.phase == Phase.FORCE
+    m.update(103.1, _state(m.hover_p), True, 5.0)  # 2 s of force control: on to the next contact
+    assert m.phase == Phase.TRANSIT and m.i_contact == 1
+    assert m.contacts[0]["t_force_end"] == pytest.approx(103.1)
+    t_end = m.traj.end_time
+    mid = m.update(0.5 * (103.1 + t_end), _state(m.hover_p), False, 0.0)
+    assert -0.4 < mid.p[1] < 0.4 and mid.p[2] > 1.0  # on its way sideways, still in the air
+    m.update(t_end + 0.01, _state(m.hover_p), False, 0.0)
+    assert m.phase == Phase.APPROACH
+    m.update(t_end + 1.0, _state(m.hover_p), True, 4.0)
+    m.update(t_end + 3.1, _state(m.hover_p), True, 5.0)
+    assert m.phase == Phase.RETREAT and not m.abort_reason  # the last contact ends the tour
+    d = m.describe()
+    assert len(d["contacts"]) == 2 and d["contacts_planned"] == 2
+    assert d["t_force_start"] == pytest.approx(101.0) and d["t_force_end"] == pytest.approx(103.1)
+
+
+def test_abort_during_transit_retreats_from_where_it_is():
+    R_wall = np.eye(3)[:, [1, 2, 0]]
+    pts = np.array([[2.0, -0.4, 1.5], [2.0, 0.4, 1.5]])
+    m = PushMission(MissionConfig(force_time_s=1.0), TrajectoryConfig(), np.array([0, 0, 0.25]), pts, R_wall,
+                    np.array([0.73, 0, 0]), 0.25)
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    m.update(102.1, _state(m.hover_p), True, 5.0)
+    assert m.phase == Phase.TRANSIT
+    here = m.traj.sample(102.5).p
+    m.abort(102.5, "test")
+    assert m.phase == Phase.RETREAT and m.traj.sample(102.5).p == pytest.approx(here, abs=1e-6)
+
+
+def test_bad_contact_points_rejected():
+    with pytest.raises(ValueError, match="two finite face coordinates"):
+        PushConfig(contacts_uv_m=((0.0, math.nan),))
+    with pytest.raises(ValueError, match="snapshot_every"):
+        fly_push(PushConfig(), snapshot_every=-1)
+    with pytest.raises(FileNotFoundError, match="aerotact train texture"):
+        fly_push(PushConfig(texture_model="/nonexistent/tex.onnx"), estimator=object())

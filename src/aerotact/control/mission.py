@@ -1,9 +1,11 @@
 """Push mission: take off -> approach the wall along its normal -> contact -> force control
 at ``F_ref`` for a set time while holding position in the wall plane -> retreat -> land,
-with a safety supervisor.
+with a safety supervisor. Given several contact points (the texture tour), the vehicle backs
+off to the stand-off point after each contact and moves to the next one (TRANSIT) without
+landing.
 
-Phases (``Phase``): TAKEOFF, APPROACH, FORCE, RETREAT, LAND, DONE. The contact event (from
-tactile contact detection) ends APPROACH; FORCE ends after ``force_time_s``. The supervisor
+Phases (``Phase``): TAKEOFF, APPROACH, FORCE, RETREAT, LAND, DONE, TRANSIT. The contact event
+(from tactile contact detection) ends APPROACH; FORCE ends after ``force_time_s``. The supervisor
 aborts to RETREAT when the measured push exceeds ``max_force_n``, when contact is lost for
 longer than ``contact_loss_s`` during FORCE, or when the force estimate is not finite; the
 reason is kept in ``abort_reason``.
@@ -32,6 +34,7 @@ class Phase(enum.IntEnum):
     RETREAT = 3
     LAND = 4
     DONE = 5
+    TRANSIT = 6  # between two contacts of a multi-contact mission (appended: logs keep their codes)
 
 
 @dataclass(frozen=True)
@@ -79,8 +82,8 @@ class PushMission:
     limits : TrajectoryConfig
     start_p : (3,) ndarray
         Start (on the floor) CoM position [m].
-    contact_p : (3,) ndarray
-        Target contact point on the wall face [m].
+    contact_p : (3,) or (N, 3) ndarray
+        Target contact point(s) on the wall face [m], visited in order.
     R_world_wall : (3, 3) ndarray
         Wall frame (z into the wall).
     tip_B : (3,) ndarray
@@ -101,8 +104,18 @@ class PushMission:
         self.rpy_deg = (0.0, math.degrees(pitch), math.degrees(yaw))
         self.R_d = rpy_to_R(0.0, pitch, yaw)
         tip_W = self.R_d @ np.asarray(tip_B, dtype=float)
-        self.contact_p = np.asarray(contact_p, dtype=float)
-        self.hover_p = self.contact_p - tip_W - config.standoff_m * n
+        pts = np.asarray(contact_p, dtype=float)
+        if pts.ndim == 1:
+            pts = pts[None, :]
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0 or not np.all(np.isfinite(pts)):
+            raise ValueError(f"contact_p must be (3,) or (N, 3) finite points, got shape {pts.shape}")
+        self.contact_points = pts
+        self.hover_points = pts - tip_W - config.standoff_m * n
+        self.i_contact = 0
+        # One entry per contact reached: {"t_force_start", "t_force_end", "contact_p"}.
+        self.contacts: list[dict] = []
+        self.contact_p = pts[0]
+        self.hover_p = self.hover_points[0]
         self.ground_z = float(ground_z)
         self.start_p = np.asarray(start_p, dtype=float)
         self.phase = Phase.TAKEOFF
@@ -124,13 +137,14 @@ class PushMission:
         self.t_phase = t
 
     def abort(self, t: float, reason: str) -> None:
-        if self.phase in (Phase.TAKEOFF, Phase.APPROACH, Phase.FORCE):
+        if self.phase in (Phase.TAKEOFF, Phase.APPROACH, Phase.FORCE, Phase.TRANSIT):
             self.abort_reason = reason
-            self._retreat(t)
+            # Between contacts the vehicle is on its way: retreat from where the reference is.
+            self._retreat(t, self.traj.sample(t).p if self.phase == Phase.TRANSIT else None)
 
     def _retreat(self, t: float, p_now: np.ndarray | None = None) -> None:
         if self.phase == Phase.FORCE:
-            self.t_force_end = t
+            self._end_contact(t)
         p0 = self._hold_p if p_now is None else p_now
         if p0 is None:
             p0 = self.hover_p
@@ -146,6 +160,28 @@ class PushMission:
             t_start=t,
         )
         self._begin(Phase.RETREAT, t)
+
+    def _end_contact(self, t: float) -> None:
+        if len(self.contacts) == 1:
+            self.t_force_end = t  # t_force_start/_end describe the first contact
+        self.contacts[-1]["t_force_end"] = t
+
+    def _transit(self, t: float) -> None:
+        """Back off along the normal to this contact's stand-off point, then move to the next."""
+        self._end_contact(t)
+        self.i_contact += 1
+        nxt = self.hover_points[self.i_contact]
+        self.traj = Trajectory(
+            self._hold_p,
+            [Waypoint(tuple(self.hover_p), self.rpy_deg), Waypoint(tuple(nxt), self.rpy_deg, hold_s=self.config.hover_s)],
+            self.limits,
+            start_rpy_deg=self.rpy_deg,
+            t_start=t,
+        )
+        self.contact_p = self.contact_points[self.i_contact]
+        self.hover_p = nxt
+        self._lost_since = math.nan
+        self._begin(Phase.TRANSIT, t)
 
     def update(self, t: float, state: VehicleState, in_contact: bool, push_n: float) -> Setpoint:
         """Advance the state machine; return the setpoint for the motion controller.
@@ -166,7 +202,7 @@ class PushMission:
                 self.abort(t, "force estimate not finite")
             elif push_n > c.max_force_n:
                 self.abort(t, f"push {push_n:.1f} N above the limit {c.max_force_n} N")
-        if self.phase == Phase.TAKEOFF and t >= self.traj.end_time:
+        if self.phase in (Phase.TAKEOFF, Phase.TRANSIT) and t >= self.traj.end_time:
             # Approach: straight along the normal, slowly, aiming a little past the face.
             dist = c.standoff_m + c.overtravel_m
             goal = self.hover_p + dist * self.n
@@ -182,7 +218,10 @@ class PushMission:
         elif self.phase == Phase.APPROACH:
             if in_contact:
                 self._hold_p = state.p.copy()
-                self.t_force_start = t
+                if not self.contacts:
+                    self.t_force_start = t
+                self.contacts.append({"t_force_start": t, "t_force_end": math.nan,
+                                      "contact_p": self.contact_p.tolist()})
                 self._begin(Phase.FORCE, t)
             elif t >= self.traj.end_time + 2.0:
                 self.abort(t, "no contact at the end of the approach (wall out of reach)")
@@ -194,8 +233,11 @@ class PushMission:
                     self.abort(t, "contact lost during force control")
             else:
                 self._lost_since = math.nan
-            if self.phase == Phase.FORCE and t - self.t_force_start >= c.force_time_s:
-                self._retreat(t)
+            if self.phase == Phase.FORCE and t - self.contacts[-1]["t_force_start"] >= c.force_time_s:
+                if self.i_contact + 1 < len(self.contact_points):
+                    self._transit(t)
+                else:
+                    self._retreat(t)
         elif self.phase == Phase.RETREAT and t >= self.traj.end_time:
             self._begin(Phase.DONE, t)
         if self.phase == Phase.FORCE:
@@ -215,4 +257,6 @@ class PushMission:
             "abort_reason": self.abort_reason,
             "rpy_deg": self.rpy_deg,
             "hover_p": self.hover_p.tolist(),
+            "contacts": [dict(c) for c in self.contacts],
+            "contacts_planned": len(self.contact_points),
         }

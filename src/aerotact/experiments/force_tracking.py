@@ -19,7 +19,7 @@ import numpy as np
 from aerotact.config import Config
 from aerotact.sim.push import FORCE_SOURCES, PushConfig, PushResult, fly_push
 
-__all__ = ["METRIC_KEYS", "PAPER_TABLE_II", "run_force_tracking", "table_markdown", "plot_traces"]
+__all__ = ["METRIC_KEYS", "PAPER_TABLE_II", "run_force_tracking", "summarise", "table_markdown", "plot_traces"]
 
 METRIC_KEYS = (
     "force_rmse_n",
@@ -72,6 +72,12 @@ def run_force_tracking(
             per_seed.append({"seed": s, **r.metrics})
             if s < keep:
                 kept.append(r)
+    return summarise(per_seed, seeds, sources), kept
+
+
+def summarise(per_seed: list[dict], seeds: int, sources: tuple[str, ...] = FORCE_SOURCES) -> dict:
+    """Means and spreads over seeds per source (``run_force_tracking``'s summary) from the
+    per-flight metrics ``[{"seed", "force_source", <METRIC_KEYS>..., "aborted"}]``."""
     summary: dict = {"seeds": seeds}
     for src in sources:
         rows = [r for r in per_seed if r["force_source"] == src]
@@ -82,7 +88,7 @@ def run_force_tracking(
             agg[k + "_std"] = float(np.nanstd(v)) if np.any(np.isfinite(v)) else math.nan
         summary[src] = agg
     summary["per_seed"] = per_seed
-    return summary, kept
+    return summary
 
 
 class _Fitted:

@@ -282,6 +282,14 @@ def _check_header(d: dict, classes, input_size, where: str) -> None:
 # ---------------------------------------------------------------------------- training
 
 
+
+# Training presets (``aerotact train texture --preset``): ``paper`` for the 3,000-per-class
+# set (99.5 % test accuracy), ``quick`` for the demo's 200-per-class set (about 96 %).
+TRAIN_PRESETS = {
+    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3},
+    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
+}
+
 @dataclass
 class TrainConfig:
     """Training settings.

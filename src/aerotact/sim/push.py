@@ -77,6 +77,13 @@ class PushConfig:
         Extra push the tactile estimate reads (sensor wear, mounting) [N].
     contact_uv_m : (2,) tuple
         Where on the wall face to push (wall axes u, v from the pivot) [m].
+    contacts_uv_m : tuple of (2,) tuples
+        Several contacts in one flight, visited in order without landing (the texture tour);
+        empty: the single contact at ``contact_uv_m``.
+    texture_model : path
+        Texture classifier (``.onnx`` or ``.pt``, ``aerotact train texture``) to run on every
+        tactile frame with the temporal belief; empty: none. Its per-frame output is in
+        ``PushResult.frames``; it does not steer the flight.
     """
 
     force_source: str = "fused"
@@ -88,6 +95,8 @@ class PushConfig:
     wind_mps: float = 0.0
     tactile_bias_n: float = 0.0
     contact_uv_m: tuple[float, float] = (0.0, 0.0)
+    contacts_uv_m: tuple[tuple[float, float], ...] = ()
+    texture_model: str | Path = ""
 
     def __post_init__(self) -> None:
         if self.force_source not in FORCE_SOURCES:
@@ -96,16 +105,32 @@ class PushConfig:
             raise ValueError(f"wind_mps={self.wind_mps} must be >= 0")
         if not math.isfinite(self.tactile_bias_n):
             raise ValueError(f"tactile_bias_n={self.tactile_bias_n} must be finite")
+        for uv in (self.contact_uv_m, *self.contacts_uv_m):
+            if len(uv) != 2 or not all(math.isfinite(float(x)) for x in uv):
+                raise ValueError(f"contact point {uv} must be two finite face coordinates (u, v) [m]")
+
+    @property
+    def contact_points_uv(self) -> tuple[tuple[float, float], ...]:
+        """The contacts of this flight, in order."""
+        return tuple(self.contacts_uv_m) or (tuple(self.contact_uv_m),)
 
 
 @dataclass
 class PushResult:
+    """One flight: its config and seed, the recorder's arrays (``data``, at the record rate),
+    the metrics, the mission's account (phases, contacts, abort), the loop's wall time, and
+    per tactile frame (``frames``, at 30 Hz less drops): ``t`` capture time [s], ``truth_texture``
+    (class id), ``truth_contact`` (0/1), ``truth_push_n`` (true normal force on the gel [N]),
+    ``force_S`` (3, tactile estimate, sensor frame [N]) and with a texture model ``probs`` (C,),
+    ``belief`` (C,), ``label`` (class id), ``rec_contact`` (the recogniser's contact state)."""
+
     push: PushConfig
     seed: int
     data: dict
     metrics: dict
     mission: dict
     wall_s: float
+    frames: dict = field(default_factory=dict)
 
 
 def _wind(rng: np.random.Generator, mean: float, dt: float, state: list) -> float:
@@ -123,6 +148,9 @@ def fly_push(
     seed: int = 0,
     duration_s: float | None = None,
     estimator=None,
+    texture=None,
+    log=None,
+    snapshot_every: int = 0,
 ) -> PushResult:
     """Fly the push mission once (see module docstring). Runs single-threaded: the small
     per-frame linear algebra is slower, not faster, with BLAS threads on a loaded machine.
@@ -134,17 +162,43 @@ def fly_push(
     seed : int
         Seeds every noise source.
     duration_s : float, optional
-        Stop after this time; default: when the mission is done (or 60 s).
+        Stop after this time; default: when the mission is done (at most 30 s + 30 s per contact).
     estimator : ForceEstimator, optional
         Use this fitted estimator instead of loading ``push.force_model``.
+    texture : TextureRecognizer, optional
+        Use this recogniser instead of loading ``push.texture_model`` (it is reset first).
+    log : aerotact.logs.FlightLog, optional
+        Write the flight to this log (MCAP file and/or live view) as it runs.
+    snapshot_every : int
+        Keep every n-th tactile frame (JPEG) with its tracked markers in
+        ``PushResult.frames["snapshots"]`` (0: none), for figures.
     """
+    if snapshot_every < 0:
+        raise ValueError(f"snapshot_every={snapshot_every} must be >= 0")
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):
-        return _fly_push(push, config, seed, duration_s, estimator)
+        return _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_every)
 
 
-def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
+def _texture_recognizer(push: PushConfig, texture):
+    if texture is not None:
+        texture.reset()
+        return texture
+    if not push.texture_model:
+        return None
+    p = Path(push.texture_model)
+    if not p.is_file():
+        raise FileNotFoundError(
+            f"texture model {str(p)!r} not found; make one with `aerotact dataset texture --per-class 200 "
+            "--out tex.h5 && aerotact train texture --data tex.h5 --preset quick --out tex.pt` (writes tex.onnx)"
+        )
+    from aerotact.perception.texture import TextureRecognizer
+
+    return TextureRecognizer(p, num_threads=1)
+
+
+def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_every) -> PushResult:
     cfg = config or Config()
     if estimator is None:
         p = Path(push.force_model) if push.force_model else None
@@ -171,16 +225,16 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
     z0 = ground_height(vm)
     world = World(cfg.world, cfg.vehicle, (0.0, 0.0, z0))
     p_face, R_wall = world.wall_frame()
-    u, v = push.contact_uv_m
-    contact_p = p_face + R_wall @ np.array([u, v, 0.0])
+    contact_p = np.array([p_face + R_wall @ np.array([u, v, 0.0]) for u, v in push.contact_points_uv])
     mission = PushMission(push.mission, cfg.trajectory, np.array([0.0, 0.0, z0]), contact_p, R_wall,
                           vm.tip_pos_m, z0)
-    reach = float(np.linalg.norm(mission.hover_p[:2]))
-    if mission.hover_p[2] < z0 + 0.2 or reach > 10.0:
-        raise ValueError(
-            f"the wall cannot be reached: hover point {np.round(mission.hover_p, 2).tolist()} "
-            "(needs to be above the floor and within 10 m)"
-        )
+    for hp in mission.hover_points:
+        if hp[2] < z0 + 0.2 or float(np.linalg.norm(hp[:2])) > 10.0:
+            raise ValueError(
+                f"the wall cannot be reached: hover point {np.round(hp, 2).tolist()} "
+                "(needs to be above the floor and within 10 m)"
+            )
+    recognizer = _texture_recognizer(push, texture)
     g = cfg.world.gravity_m_s2
     body = RigidBodyModel(vm.mass_kg, vm.inertia_kgm2, g)
     alloc = Allocator(vm)
@@ -214,7 +268,9 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
     fusion = ContactForceFilter(fcfg, use_ft=src in ("ft", "fused"), use_tactile=src in ("tactile", "fused"))
     n_E_W = R_wall[:, 2]
 
-    T = 60.0 if duration_s is None else float(duration_s)
+    # Without a duration the flight ends when the mission is done; the cap only stops a
+    # mission that never finishes (a single push takes ~35 s, each more contact ~17 s).
+    T = 30.0 + 30.0 * len(mission.contact_points) if duration_s is None else float(duration_s)
     n_ticks = int(round(T * clock.physics_hz))
     rec = Recorder(PUSH_FIELDS, n_ticks // rdiv + 1)
     mdiv, cam_div = mocap.divisor, camera.divisor
@@ -230,6 +286,8 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
     y_W = np.cross(n_E_W, [0.0, 0.0, 1.0])
     y_W = y_W / (np.linalg.norm(y_W) or 1.0)
     rho_cda = 0.5 * 1.2 * 0.15  # 1/2 rho Cd A, hexarotor frontal area ~0.15 m^2
+    frames = _FrameLog(snapshot_every)
+    phase_seen = [None]
     t_wall0 = time.perf_counter()
     done_at = None
     for k in range(n_ticks):
@@ -259,6 +317,7 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
             for frame in camera.poll(t):
                 fld = tracker.update(frame.image)
                 detector.update(fld)
+                F_S = np.full(3, np.nan)
                 if fld.frame_valid:
                     pred = estimator.predict(fld.feature())
                     F_S = pred.force[0].copy()
@@ -268,6 +327,14 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
                     fusion.update_tactile(frame.t_capture, t, F_tac_E, std_E)
                 else:
                     fusion.update_tactile(frame.t_capture, t, None)
+                tex = recognizer.update(frame.image, frame.t_capture) if recognizer is not None else None
+                frames.add(frame, F_S, tex, fld)
+                if log is not None:
+                    log.tactile_image(frame.t_capture, frame.image)
+                    if tex is not None:
+                        log.texture(frame.t_capture, tex.probs, tex.belief, tex.texture, classes=recognizer.classes)
+                        if tex.event is not None:
+                            log.event(frame.t_capture, f"texture recogniser: {tex.event.kind}")
             fusion.update_ft(t, F_ft_E)
             R_WE = xs.R @ vm.R_B_E
             n_E = R_WE.T @ n_E_W
@@ -310,6 +377,9 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
                 f_true, shear = 0.0, 0.0
             fe = fusion.estimate()
             n_Ee = (est.R @ vm.R_B_E).T @ n_E_W  # wall normal in E (estimated attitude)
+            if log is not None:
+                _log_tick(log, t, truth, sp, F_ft_E, F_tac_E, fe, n_Ee, f_true, push_used, mission, branch,
+                          detector, phase_seen)
             rec.append(
                 t,
                 p=truth.p,
@@ -334,11 +404,68 @@ def _fly_push(push, config, seed, duration_s, estimator) -> PushResult:
     wall = time.perf_counter() - t_wall0
     data = rec.arrays()
     info = mission.describe()
-    info.update({"n_W": n_E_W.tolist(), "fusion_skipped": dict(fusion.skipped), "fusion_updates": dict(fusion.updates),
+    info.update({"n_W": n_E_W.tolist(), "wall_p": p_face.tolist(), "wall_R": R_wall.tolist(), "fusion_skipped": dict(fusion.skipped), "fusion_updates": dict(fusion.updates),
                  "frames_dropped": camera.dropped, "contact_events": detector.events})
     metrics = push_metrics(data, push, info)
     metrics["real_time_factor"] = world.time / wall if wall > 0 else math.inf
-    return PushResult(push, seed, data, metrics, info, wall)
+    return PushResult(push, seed, data, metrics, info, wall, frames.arrays())
+
+
+def _push_of(F_E: np.ndarray, n_E: np.ndarray):
+    return (F_E, -float(F_E @ n_E)) if np.all(np.isfinite(F_E)) else None
+
+
+def _log_tick(log, t, truth, sp, F_ft_E, F_tac_E, fe, n_Ee, f_true, push_used, mission, branch, detector,
+              phase_seen) -> None:
+    """One record tick into the flight log (true pose, setpoint, every force, the mode)."""
+    log.vehicle(t, truth.p, truth.R, sp.p, sp.R)
+    log.forces(t, ft=_push_of(F_ft_E, n_Ee), tactile=_push_of(F_tac_E, n_Ee), fused=_push_of(fe, n_Ee),
+               truth=f_true, used=push_used)
+    log.mode(t, mission.phase, branch.lam, detector.in_contact, mission.abort_reason)
+    if mission.phase != phase_seen[0]:
+        level = "warning" if mission.abort_reason and mission.phase == Phase.RETREAT else "info"
+        log.event(t, f"phase {mission.phase.name}" + (f" ({mission.abort_reason})" if level == "warning" else ""),
+                  level)
+        phase_seen[0] = mission.phase
+
+
+class _FrameLog:
+    """Per tactile frame: ground truth, the force estimate and the texture recogniser's output."""
+
+    def __init__(self, snapshot_every: int = 0) -> None:
+        self.rows: dict[str, list] = {k: [] for k in ("t", "truth_texture", "truth_contact", "truth_push_n",
+                                                      "force_S", "probs", "belief", "label", "rec_contact")}
+        self.every = int(snapshot_every)
+        self.snapshots: list[dict] = []
+
+    def add(self, frame, F_S: np.ndarray, tex, fld) -> None:
+        r, tr = self.rows, frame.truth
+        if self.every and len(r["t"]) % self.every == 0:
+            import cv2
+
+            ok, jpg = cv2.imencode(".jpg", frame.image[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
+            self.snapshots.append({
+                "t": frame.t_capture, "jpeg": jpg.tobytes(), "reference_px": fld.reference_px.copy(),
+                "position_px": fld.position_px.copy(), "texture": tr.texture if tr is not None else "",
+                "push_n": -float(tr.force_S[2]) if tr is not None else math.nan,
+                "label": tex.texture if tex is not None else "", "force_S": F_S.copy(),
+            })
+        r["t"].append(frame.t_capture)
+        r["truth_texture"].append(tr.texture_id if tr is not None else -1)
+        r["truth_contact"].append(bool(tr.in_contact) if tr is not None else False)
+        r["truth_push_n"].append(-float(tr.force_S[2]) if tr is not None else math.nan)
+        r["force_S"].append(F_S)
+        if tex is not None:
+            r["probs"].append(tex.probs)
+            r["belief"].append(tex.belief)
+            r["label"].append(tex.texture_id)
+            r["rec_contact"].append(tex.in_contact)
+
+    def arrays(self) -> dict:
+        out = {k: np.asarray(v) for k, v in self.rows.items() if len(v)}
+        if self.snapshots:
+            out["snapshots"] = self.snapshots
+        return out
 
 
 def push_metrics(data: dict, push: PushConfig, info: dict) -> dict:

@@ -1,0 +1,455 @@
+"""The main job (``aerotact demo``, what ``make demo`` runs): the paper's experiments in
+simulation, from nothing to a report.
+
+Stages, each timed:
+
+1. ``force_data``: the simulated tabletop calibration rig (``datasets.force``).
+2. ``force_model``: the paper's kNN (K = 50) fitted on it, scored on the test presses.
+3. ``texture_data``: GelSight frames of the six textures and no contact (``datasets.texture``).
+4. ``texture_model``: ResNet18 trained on them, exported to ONNX, scored on the test split.
+5. ``force_tracking``: Table II: F/T, tactile and fused force feedback, ``seeds`` push
+   flights each on identical seeds (``experiments.force_tracking``).
+6. ``texture_tour``: the six-panel tour, twice per panel (``experiments.texture_recognition``).
+7. ``report``: figures, ``report.md``, ``report.html``, ``metrics.json``.
+
+Datasets and models live in a cache folder and are reused when their parameters match and
+their checksums hold (``aerotact.cache``); every flight is logged as MCAP under
+``<out>/logs``. Flights run in worker processes (one per core) unless a live view is asked for.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from aerotact.cache import ArtifactCache
+
+__all__ = ["DemoProfile", "PROFILES", "Progress", "run_demo", "DEFAULT_CACHE", "versions"]
+
+DEFAULT_CACHE = Path("runs/cache")
+PAPER_KNN_RMSE_N = 0.91  # paper, Sec. IV-A: kNN force RMSE on its calibration set
+
+
+@dataclass(frozen=True)
+class DemoProfile:
+    """Sizes of one demo run.
+
+    Attributes
+    ----------
+    name : str
+    force_train, force_test : int
+        Calibration presses (paper: 10,000 / 1,300).
+    texture_per_class : int
+        Training frames per texture class (paper: 3,000); val and test get a fifth each.
+    texture_preset : str
+        ``quick`` or ``paper`` (``perception.texture.TRAIN_PRESETS``).
+    seeds : int
+        Flights per force source in the Table II comparison (the issue asks >= 10 for claims).
+    tour_passes : int
+        Contacts per panel in the texture tour.
+    snapshot_every : int
+        Tour frames kept for the tactile strip (every n-th).
+    push_force_time_s, tour_force_time_s : float
+        Force control per push flight and per tour contact [s] (the issue: >= 10 s).
+    """
+
+    name: str
+    force_train: int
+    force_test: int
+    texture_per_class: int
+    texture_preset: str
+    seeds: int
+    tour_passes: int = 2
+    snapshot_every: int = 15
+    push_force_time_s: float = 12.0
+    tour_force_time_s: float = 11.0
+
+
+PROFILES = {
+    "quick": DemoProfile("quick", 3000, 500, 200, "quick", 3),
+    "paper": DemoProfile("paper", 10_000, 1300, 3000, "paper", 10),
+}
+
+STAGES = ("force_data", "force_model", "texture_data", "texture_model", "force_tracking", "texture_tour", "report")
+
+
+class Progress:
+    """What the demo tells its caller; the CLI draws bars, the default says nothing.
+
+    ``stage(name, total, unit)`` starts a stage with ``total`` steps, ``advance(n)`` moves it,
+    ``done(name, seconds)`` ends it, ``note(text)`` is a one-line message.
+    """
+
+    def stage(self, name: str, total: int | None, unit: str) -> None: ...
+
+    def advance(self, n: int = 1) -> None: ...
+
+    def done(self, name: str, seconds: float) -> None: ...
+
+    def note(self, text: str) -> None: ...
+
+
+def versions() -> dict:
+    """Versions of Python, the main packages and the code (git commit when in a checkout)."""
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for pkg in ("aerotact", "numpy", "scipy", "mujoco", "torch", "torchvision", "onnxruntime",
+                "opencv-python-headless", "scikit-learn", "h5py", "foxglove-sdk", "mcap"):
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = None
+    try:
+        here = Path(__file__).resolve().parent
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5)
+        if rev.returncode == 0:
+            out["git_commit"] = rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+# ----------------------------------------------------------------------------- build stages
+
+
+def _force_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress) -> dict:
+    from aerotact.datasets.force import generate_dataset, load_dataset, save_dataset
+    from aerotact.perception.evaluate import train_force_model
+    from aerotact.perception.force import load_model
+
+    timing = {}
+    params = {"n_train": profile.force_train, "n_test": profile.force_test, "seed": 0, "sensor_seed": 0}
+    t0 = time.perf_counter()
+    progress.stage("force_data", profile.force_train + profile.force_test, "press")
+
+    def build_data(tmp: Path) -> None:
+        ds = generate_dataset(profile.force_train, profile.force_test, 0, progress=progress.advance,
+                              workers=min(2, os.cpu_count() or 1))
+        save_dataset(ds, tmp)
+
+    data_path, built = cache.get_or_build("force.h5", params, build_data, validate=load_dataset)
+    if not built:
+        progress.note(f"force dataset: reusing {data_path}")
+    timing["force_data"] = time.perf_counter() - t0
+    progress.done("force_data", timing["force_data"])
+
+    t0 = time.perf_counter()
+    progress.stage("force_model", None, "")
+    ds = load_dataset(data_path)
+    fit: dict = {}
+
+    def build_model(tmp: Path) -> None:
+        fit.update(train_force_model(ds, "knn", tmp, str(data_path)))
+
+    model_params = {"data": _digest(cache, "force.h5"), "model": "knn"}
+    model_path, _ = cache.get_or_build("force_knn.force", model_params, build_model, validate=load_model)
+    _, header = load_model(model_path)
+    meta = header.get("metadata", {})
+    timing["force_model"] = time.perf_counter() - t0
+    progress.done("force_model", timing["force_model"])
+    te = ds.test
+    return {
+        "timing": timing,
+        "data": str(data_path),
+        "model": str(model_path),
+        "metrics": {"rmse_n": meta.get("test_rmse_n"), "rmse_xyz_n": meta.get("test_rmse_xyz_n"),
+                    "n_train": int(meta.get("n_train", int(ds.train.valid.sum()))), "n_test": int(te.valid.sum()),
+                    "estimator": "knn", "k": 50, "paper_rmse_n": PAPER_KNN_RMSE_N},
+        "dataset": ds,
+    }
+
+
+def _digest(cache: ArtifactCache, name: str) -> str:
+    m = json.loads((cache.root / f"{name}.manifest.json").read_text())
+    return m["files"][name]["sha256"]
+
+
+def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress) -> dict:
+    from aerotact.datasets.texture import generate_dataset, load_dataset, save_dataset
+    from aerotact.perception.texture import (TRAIN_PRESETS, OnnxTextureModel, TrainConfig, classification_metrics,
+                                             export_onnx, parse_input_size, train_classifier)
+
+    timing = {}
+    n = profile.texture_per_class
+    nv = max(8, n // 5)
+    params = {"per_class": n, "val_per_class": nv, "test_per_class": nv, "seed": 0}
+    t0 = time.perf_counter()
+    progress.stage("texture_data", 7 * (n + 2 * nv), "frame")
+
+    def build_data(tmp: Path) -> None:
+        ds = generate_dataset(n, 0, nv, nv, progress=progress.advance, workers=min(2, os.cpu_count() or 1))
+        save_dataset(ds, tmp)
+
+    data_path, built = cache.get_or_build("texture.h5", params, build_data,
+                                          validate=lambda p: load_dataset(p, ["test"]))
+    if not built:
+        progress.note(f"texture dataset: reusing {data_path}")
+    timing["texture_data"] = time.perf_counter() - t0
+    progress.done("texture_data", timing["texture_data"])
+
+    t0 = time.perf_counter()
+    preset = TRAIN_PRESETS[profile.texture_preset]
+    cfg = TrainConfig(input_size=parse_input_size(preset["input_size"]), epochs=preset["epochs"], lr=preset["lr"],
+                      seed=0, num_threads=min(2, os.cpu_count() or 1))
+    ds = load_dataset(data_path)
+    progress.stage("texture_model", cfg.epochs * len(ds["train"]), "frame")
+    hist: dict = {}
+
+    def build_model(tmp: Path) -> None:
+        clf, h = train_classifier(ds["train"], ds["val"], replace(cfg, checkpoint=str(tmp) + ".ckpt"), ds.classes,
+                                  ds.frame_shape, progress=progress.advance, log=progress.note)
+        hist.update(h)
+        clf.info["data"] = str(data_path)
+        clf.save(tmp)
+        export_onnx(clf, tmp.with_suffix(".onnx"))
+        Path(str(tmp) + ".ckpt").unlink(missing_ok=True)
+
+    mparams = {"data": _digest(cache, "texture.h5"), "preset": profile.texture_preset, **preset}
+    pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx",),
+                                    validate=lambda p: OnnxTextureModel(p.with_suffix(".onnx"), 1))
+    onnx_path = pt_path.with_suffix(".onnx")
+    net = OnnxTextureModel(onnx_path, min(2, os.cpu_count() or 1))
+    sp = ds["test"]
+    probs = np.concatenate([net.predict_proba(np.stack([sp.frame(i) for i in range(lo, min(len(sp), lo + 64))]))
+                            for lo in range(0, len(sp), 64)])
+    test = classification_metrics(sp.labels, probs.argmax(1), ds.classes)
+    timing["texture_model"] = time.perf_counter() - t0
+    progress.done("texture_model", timing["texture_model"])
+    return {"timing": timing, "data": str(data_path), "model": str(pt_path), "onnx": str(onnx_path),
+            "metrics": {"test_accuracy": test["accuracy"], "n_test": test["n"], "input_size": list(cfg.input_size),
+                        "preset": profile.texture_preset, "confusion_matrix": test["confusion_matrix"],
+                        "classes": list(ds.classes)}}
+
+
+# ----------------------------------------------------------------------------- flights
+
+
+@dataclass
+class _Job:
+    kind: str  # "push" or "tour"
+    seed: int
+    push: object
+    config: object
+    force_model: str
+    texture_model: str = ""
+    log_path: str = ""
+    live: dict = field(default_factory=dict)  # FlightLog live keywords (live, live_port, pace)
+    snapshot_every: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+_WORKER: dict = {}
+
+
+def _estimator(path: str):
+    """One loaded force model per process (loading the kNN's 10k x 78 table takes ~0.2 s)."""
+    if path not in _WORKER:
+        from aerotact.experiments.force_tracking import _Fitted
+        from aerotact.perception.force import load_model
+
+        est, header = load_model(path)
+        _WORKER[path] = _Fitted(est, header.get("metadata", {}).get("test_rmse_xyz_n"))
+    return _WORKER[path]
+
+
+def _open_log(job: _Job):
+    from contextlib import nullcontext
+
+    if not job.log_path and not job.live.get("live"):
+        return nullcontext(None)
+    from aerotact.logs import FlightLog
+
+    return FlightLog(job.log_path or None, **job.live)
+
+
+def _run_job(job: _Job):
+    """Fly one job (in a worker process or in-line); returns (job kind, seed, result, summary)."""
+    from aerotact.experiments.texture_recognition import run_texture_tour
+    from aerotact.sim.push import fly_push
+
+    est = _estimator(job.force_model)
+    with _open_log(job) as log:
+        if log is not None:
+            log.metadata("flight", {"kind": job.kind, "force_source": job.push.force_source, "seed": str(job.seed)})
+        if job.kind == "tour":
+            summary, r = run_texture_tour(job.force_model, job.texture_model, job.config, job.seed, job.push,
+                                          passes=job.extra.get("passes", 2), log=log, estimator=est,
+                                          snapshot_every=job.snapshot_every)
+            return job.kind, job.seed, r, summary
+        r = fly_push(job.push, job.config, seed=job.seed, estimator=est, log=log)
+        return job.kind, job.seed, r, None
+
+
+def _run_jobs(jobs: list[_Job], workers: int, on_done: Callable) -> None:
+    if workers <= 1:
+        for j in jobs:
+            on_done(_run_job(j))
+        return
+    import multiprocessing as mp
+
+    # spawn, not fork: the parent has torch and onnxruntime thread pools that a fork would copy
+    # in a broken state.
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        futs = [pool.submit(_run_job, j) for j in jobs]
+        try:
+            for f in as_completed(futs):
+                on_done(f.result())
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+# ----------------------------------------------------------------------------- main job
+
+
+def run_demo(
+    profile: DemoProfile | str = "quick",
+    out: str | Path | None = None,
+    cache_dir: str | Path = DEFAULT_CACHE,
+    rebuild: bool = False,
+    live: dict | None = None,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> dict:
+    """Run the whole demo; returns ``metrics.json``'s content (also written to ``out``).
+
+    Parameters
+    ----------
+    profile : DemoProfile or ``"quick"`` / ``"paper"``
+    out : path
+        Report folder (must be empty or absent: the CLI checks; default ``runs/demo-<time>``).
+    cache_dir : path
+        Datasets and models; per profile in ``<cache_dir>/<profile>``.
+    rebuild : bool
+        Rebuild cached datasets and models.
+    live : dict
+        ``FlightLog`` live keywords (``live``, ``live_port``, ``pace``): stream every flight
+        to a Foxglove WebSocket server (flights then run one at a time).
+    workers : int
+        Flight processes (default: one per core, at most 2; 1 with ``live``).
+    """
+    from aerotact.config import Config
+    from aerotact.control.force import ForceControlConfig
+    from aerotact.control.mission import MissionConfig
+    from aerotact.estimation.fusion import FusionConfig
+    from aerotact.experiments.force_tracking import summarise
+    from aerotact.experiments.texture_recognition import TOUR_MISSION
+    from aerotact.report import write_report
+    from aerotact.sim.push import FORCE_SOURCES, PushConfig
+
+    prof = PROFILES[profile] if isinstance(profile, str) else profile
+    if isinstance(profile, str) and profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
+    progress = progress or Progress()
+    out = Path(out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "logs").mkdir(exist_ok=True)
+    cache = ArtifactCache(Path(cache_dir) / prof.name, rebuild)
+    t_all = time.perf_counter()
+    timing: dict = {}
+
+    force = _force_stage(prof, cache, progress)
+    timing.update(force.pop("timing"))
+    tex = _texture_stage(prof, cache, progress)
+    timing.update(tex.pop("timing"))
+
+    cfg = Config()
+    # The fused filter carries the F/T bias state (docs/force_control.md: it is what lets the
+    # fusion beat both single sources).
+    push = PushConfig(force_model=force["model"], force=ForceControlConfig(F_ref_n=5.0),
+                      fusion=FusionConfig(ft_bias=True), mission=MissionConfig(force_time_s=prof.push_force_time_s))
+    tour_push = replace(push, force_source="fused",
+                        mission=replace(TOUR_MISSION, force_time_s=prof.tour_force_time_s))
+    live = dict(live or {})
+    w = 1 if live.get("live") else (workers or max(1, min(2, os.cpu_count() or 1)))
+    jobs = [_Job("tour", 0, tour_push, cfg, force["model"], tex["onnx"],
+                 str(out / "logs" / "texture_tour.mcap"), live, prof.snapshot_every,
+                 {"passes": prof.tour_passes})]
+    for src in FORCE_SOURCES:
+        for s in range(prof.seeds):
+            jobs.append(_Job("push", s, replace(push, force_source=src), cfg, force["model"], "",
+                             str(out / "logs" / f"push_{src}_seed{s}.mcap"), live))
+    per_seed, kept, tour, wall_push = [], {}, {}, []
+    t0 = time.perf_counter()
+    progress.stage("flights", len(jobs), "flight")
+
+    def on_done(res) -> None:
+        kind, seed, r, summary = res
+        if kind == "tour":
+            tour.update(result=r, summary=summary)
+            timing["texture_tour"] = r.wall_s
+        else:
+            wall_push.append(r.wall_s)
+            per_seed.append({"seed": seed, **r.metrics})
+            if seed == 0:
+                kept[r.push.force_source] = r
+        progress.advance(1)
+
+    _run_jobs(jobs, w, on_done)
+    flights_s = time.perf_counter() - t0
+    progress.done("flights", flights_s)
+    per_seed.sort(key=lambda r: (FORCE_SOURCES.index(r["force_source"]), r["seed"]))
+    ft_summary = summarise(per_seed, prof.seeds)
+    # The flights run side by side: "flights" is the stage's wall time; the two experiments'
+    # entries are the summed wall time of their own flights (their cost on one core).
+    timing["flights"] = flights_s
+    timing["force_tracking"] = float(sum(wall_push))
+
+    t0 = time.perf_counter()
+    progress.stage("report", None, "")
+    tour_summary = dict(tour["summary"])
+    metrics = {
+        "profile": asdict(prof),
+        "force_estimation": force["metrics"],
+        "texture_classifier": {k: v for k, v in tex["metrics"].items() if k != "confusion_matrix"},
+        "force_tracking": ft_summary,
+        "texture_tour": tour_summary,
+        "timing": timing,
+        "artifacts": {"force_model": force["model"], "texture_model": tex["onnx"],
+                      "texture_model_torch": tex["model"],
+                      "datasets": {"force": force["data"], "texture": tex["data"]},
+                      "cache_notes": cache.notes,
+                      "logs": sorted(str(p) for p in (out / "logs").glob("*.mcap"))},
+        "versions": versions(),
+    }
+    timing["total_s"] = time.perf_counter() - t_all  # before the report; updated after it
+    write_report(out, metrics, kept=[kept[s] for s in FORCE_SOURCES if s in kept], tour=tour["result"],
+                 force_dataset=force["dataset"], force_model=force["model"], texture_eval=tex["metrics"],
+                 config=cfg, push=push)
+    timing["report"] = time.perf_counter() - t0
+    timing["total_s"] = time.perf_counter() - t_all
+    progress.done("report", timing["report"])
+    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=1) + "\n")
+    return metrics
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if hasattr(x, "tolist"):
+        return _jsonable(x.tolist())
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    return x
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("run `aerotact demo`")

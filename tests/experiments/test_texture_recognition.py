@@ -1,0 +1,65 @@
+"""The texture tour's plan and scoring (on hand-made frame records with known answers)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aerotact.config import Config
+from aerotact.experiments.texture_recognition import tour_contacts, tour_metrics
+from aerotact.types import TEXTURE_CLASSES
+
+
+def test_tour_visits_every_panel_twice_at_two_spots():
+    pts, tex = tour_contacts(Config())
+    panels = [p.texture for p in Config().world.wall.panels]
+    assert len(pts) == 12 and sorted(tex) == sorted(panels * 2)
+    assert tex[:6] == tuple(panels) and tex[6:] == tuple(reversed(panels))  # there and back
+    # the two contacts of a panel touch different spots of it
+    for name in panels:
+        a, b = [p for p, t in zip(pts, tex) if t == name]
+        assert a[0] == b[0] and a[1] != b[1]
+    with pytest.raises(ValueError, match="off panel"):
+        tour_contacts(Config(), v_offset_m=0.2)
+
+
+def _record(segments, fps=30.0, gap_s=2.0):
+    """Frames: for each (texture, seconds, labels_fn) a contact, separated by free frames."""
+    t, truth, touch, label = [], [], [], []
+    k = 0
+    for name, dur, lab in segments:
+        for _ in range(int(gap_s * fps)):
+            t.append(k / fps); truth.append(0); touch.append(False); label.append(0); k += 1
+        tid = TEXTURE_CLASSES.index(name)
+        n = int(dur * fps)
+        for i in range(n):
+            t.append(k / fps); truth.append(tid); touch.append(True); label.append(lab(i, tid)); k += 1
+    return {"t": np.array(t), "truth_texture": np.array(truth), "truth_contact": np.array(touch),
+            "label": np.array(label)}
+
+
+def test_metrics_on_known_records():
+    # contact 1: the first 6 frames read none (detection dwell), then right: 294/300 right
+    # contact 2: right until the last 30 frames, which read wood_grain: wrong at the end
+    # a 0.5 s brush (not a contact): its frames count per step but not as a contact
+    f = _record([
+        ("flat", 10.0, lambda i, tid: 0 if i < 6 else tid),
+        ("foam_mat", 10.0, lambda i, tid: tid if i < 270 else TEXTURE_CLASSES.index("wood_grain")),
+        ("marble_mosaic", 0.5, lambda i, tid: tid),
+    ])
+    m = tour_metrics(f)
+    assert len(m["contacts"]) == 2
+    c1, c2 = m["contacts"]
+    assert c1["correct_end"] and not c2["correct_end"] and c2["label_end"] == "wood_grain"
+    assert c1["time_to_correct_s"] == pytest.approx(6 / 30, abs=1e-9)
+    assert math.isinf(c2["time_to_correct_s"])
+    assert m["accuracy_post_contact"] == 0.5
+    assert m["accuracy_per_step"] == pytest.approx((294 + 270 + 15) / 615)
+    cm = np.array(m["confusion_matrix"])
+    assert cm.sum() == len(f["t"]) and cm[0, 0] == 3 * 60 and cm[TEXTURE_CLASSES.index("flat"), 0] == 6
+    assert cm[TEXTURE_CLASSES.index("foam_mat"), TEXTURE_CLASSES.index("wood_grain")] == 30
+
+
+def test_metrics_need_labels():
+    with pytest.raises(ValueError, match="without a texture model"):
+        tour_metrics({"t": np.zeros(3), "truth_texture": np.zeros(3, int), "truth_contact": np.zeros(3, bool)})

@@ -1,0 +1,67 @@
+"""The main job end to end at toy sizes: every stage runs, the report, metrics and logs are
+written and read back, and the CLI refuses a non-empty output folder."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from aerotact.cli import app
+from aerotact.demo import DemoProfile, run_demo
+
+TOY = DemoProfile("toy", force_train=150, force_test=50, texture_per_class=12, texture_preset="quick", seeds=1,
+                  tour_passes=1, push_force_time_s=2.0, tour_force_time_s=2.0)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    root = tmp_path_factory.mktemp("demo")
+    metrics = run_demo(TOY, root / "out", cache_dir=root / "cache")
+    return root, metrics
+
+
+def test_metrics_schema_and_files(demo):
+    root, m = demo
+    out = root / "out"
+    assert json.loads((out / "metrics.json").read_text())["profile"]["name"] == "toy"
+    fe = m["force_estimation"]
+    assert fe["n_train"] > 100 and fe["n_test"] > 30 and fe["rmse_n"] > 0
+    ft = m["force_tracking"]
+    assert ft["seeds"] == 1 and len(ft["per_seed"]) == 3
+    for src in ("ft", "tactile", "fused"):
+        assert {"force_rmse_n", "pos_rmse_mm", "aborted"} <= set(ft[src])
+    tt = m["texture_tour"]
+    assert tt["contacts_reached"] == 6 and len(tt["confusion_matrix"]) == 7
+    assert {"accuracy_per_step", "accuracy_post_contact", "time_to_correct_s_median", "classes"} <= set(tt)
+    assert m["timing"]["total_s"] > 0 and {"force_data", "texture_model", "flights", "report"} <= set(m["timing"])
+    art = m["artifacts"]
+    for p in (art["force_model"], art["texture_model"], *art["datasets"].values()):
+        assert (root / "cache" / "toy").exists() and __import__("pathlib").Path(p).is_file()
+    for name in ("report.md", "report.html", "force_traces.png", "texture_tour.png", "texture_confusion.png",
+                 "tactile_strip.png", "top_view.png", "force_estimation.png"):
+        assert (out / name).stat().st_size > 1000, name
+    md = (out / "report.md").read_text()
+    assert "Table II" in md and "0.91" in md and "93.4%" in md
+    assert "data:image/png;base64," in (out / "report.html").read_text()
+
+
+def test_every_flight_log_reads_back(demo):
+    from aerotact.logs import read_log
+
+    root, m = demo
+    logs = m["artifacts"]["logs"]
+    assert len(logs) == 4
+    tour = read_log(next(p for p in logs if p.endswith("texture_tour.mcap")))
+    assert not tour.truncated
+    assert len(tour.vehicle.t) > 100 and len(tour.images.t) > 10 and len(tour.texture.t) > 100
+    assert {"ft", "tactile", "fused", "truth"} <= set(tour.forces)
+    assert "FORCE" in set(tour.mode.phase)
+
+
+def test_cli_refuses_a_non_empty_out(tmp_path):
+    (tmp_path / "x").write_text("keep me")
+    r = CliRunner().invoke(app, ["demo", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "not empty" in r.output and "--force" in r.output
+    assert (tmp_path / "x").read_text() == "keep me"
+    r = CliRunner().invoke(app, ["demo", "--profile", "huge"])
+    assert r.exit_code == 2 and "quick" in r.output
