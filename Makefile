@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/aerotact fly waypoints --out runs/demo-waypoints
+	$(BIN)/aerotact demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
