@@ -25,6 +25,7 @@ app = typer.Typer(
 
 
 from aerotact.cli_common import _InputError, _emit, _fail, _jsonable  # noqa: E402
+from aerotact import cli_logs  # noqa: E402  (only needs cli_common; its options are used below)
 
 
 def _load(config: Optional[Path]):
@@ -149,17 +150,25 @@ def fly(
     bias_state: str = typer.Option("none", "--bias-state", help="push, fused: also estimate a bias of: none | tactile | ft"),
     adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="push, fused: tactile noise from the estimator's own spread."),
     config: Optional[Path] = ConfigOpt,
+    live: bool = cli_logs.LiveOpt,
+    live_port: int = cli_logs.LivePortOpt,
+    pace: Optional[float] = cli_logs.PaceOpt,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Fly a scenario in closed loop and report tracking metrics (RMSEs after the first 2 s).
 
     `push` flies the paper's force-tracking mission: take off, approach the wall, push at
-    --force-ref with the hybrid motion-force controller for 12 s, retreat, land.
+    --force-ref with the hybrid motion-force controller for 12 s, retreat, land. With --out
+    it also writes the flight's MCAP log (flight.mcap); --live streams it to Foxglove.
     """
     if scenario == "push":
         _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps,
-                      tactile_bias_n, force_model, config, as_json, bias_state, adaptive_tactile)
+                      tactile_bias_n, force_model, config, as_json, bias_state, adaptive_tactile,
+                      (live, live_port, pace))
         return
+    if live:
+        _fail(_InputError("--live streams push flights (`aerotact fly push --live`); the scenarios are "
+                          "plain motion flights without a log"))
     from aerotact.config import ConfigError, save_config
     from aerotact.sim import fly as run_flight
     from aerotact.sim.plots import plot_tracking
@@ -577,7 +586,8 @@ def track(
 
 
 def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
-                  force_model, config, as_json, bias_state="none", adaptive_tactile=False) -> None:
+                  force_model, config, as_json, bias_state="none", adaptive_tactile=False,
+                  live=(False, 8765, None)) -> None:
     import numpy as np
 
     from aerotact.config import ConfigError, save_config
@@ -587,8 +597,15 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
     try:
         push, cfg = _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
                                  force_model, config, bias_state, adaptive_tactile)
+        kw = cli_logs.live_kwargs(*live)
+        if out is not None and out.exists() and not out.is_dir():
+            raise _InputError(f"--out {str(out)!r} exists and is not a folder")
         typer.echo(f"flying push ({force_source}, {force_ref:g} N) ...", err=True)
-        res = fly_push(push, cfg, seed=seed or 0, duration_s=duration)
+        with _flight_log(out / "flight.mcap" if out else None, kw) as log:
+            res = fly_push(push, cfg, seed=seed or 0, duration_s=duration, log=log)
+    except KeyboardInterrupt:
+        typer.echo("\ninterrupted; the flight log is closed and readable", err=True)
+        raise typer.Exit(code=130) from None
     except (ConfigError, ValueError, KeyError, _InputError, FileNotFoundError) as exc:
         _fail(exc)
     m = {k: res.metrics[k] for k in _PUSH_KEYS}
@@ -610,6 +627,23 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
     )
 
 
+def _flight_log(path: Optional[Path], live_kw: dict):
+    """The flight's log: an MCAP file at ``path`` and/or the live view; a null context if neither."""
+    from contextlib import nullcontext
+
+    if path is None and not live_kw.get("live"):
+        return nullcontext(None)
+    from aerotact.logs import FlightLog
+
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    log = FlightLog(path, overwrite=True, **live_kw)
+    banner = cli_logs.live_banner(log)
+    if banner:
+        typer.echo(banner, err=True)
+    return log
+
+
 experiment_app = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
 app.add_typer(experiment_app, name="experiment")
 
@@ -624,8 +658,11 @@ def experiment_force_tracking(
     force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="Tactile force model file."),
     bias_state: str = typer.Option("none", "--bias-state", help="Fused filter also estimates a bias of: none | tactile | ft"),
     adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="Fused filter: tactile noise from the estimator's spread."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Folder for table.md, force_traces.png, results.json."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for table.md, force_traces.png, results.json, logs/*.mcap."),
     config: Optional[Path] = ConfigOpt,
+    live: bool = cli_logs.LiveOpt,
+    live_port: int = cli_logs.LivePortOpt,
+    pace: Optional[float] = cli_logs.PaceOpt,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Table II: F/T, tactile and fused force feedback on identical seeds and disturbances."""
@@ -639,8 +676,17 @@ def experiment_force_tracking(
                                  bias_state, adaptive_tactile)
         from tqdm import tqdm
 
+        kw = cli_logs.live_kwargs(live, live_port, pace)
+
+        def logs(src, s):
+            return _flight_log(out / "logs" / f"push_{src}_seed{s}.mcap" if out else None, kw)
+
         with tqdm(total=3 * seeds, desc="force tracking", unit="flight", file=sys.stderr) as bar:
-            summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1))
+            summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1),
+                                               log_factory=logs if (out or live) else None)
+    except KeyboardInterrupt:
+        typer.echo("\ninterrupted; the finished flight logs are closed and readable", err=True)
+        raise typer.Exit(code=130) from None
     except (ConfigError, ValueError, _InputError, FileNotFoundError) as exc:
         _fail(exc)
     if out is not None:
@@ -664,8 +710,6 @@ from aerotact import cli_texture  # noqa: E402  (uses the helpers above)
 dataset_app.command("texture")(cli_texture.dataset_texture)
 train_app.command("texture")(cli_texture.train_texture)
 eval_app.command("texture")(cli_texture.eval_texture)
-
-from aerotact import cli_logs  # noqa: E402
 
 app.command("replay")(cli_logs.replay)
 

@@ -48,9 +48,11 @@ def run_force_tracking(
     sources: tuple[str, ...] = FORCE_SOURCES,
     progress: Callable[[str], None] | None = None,
     keep: int = 1,
+    log_factory: Callable[[str, int], object] | None = None,
 ) -> tuple[dict, list[PushResult]]:
     """Fly ``seeds`` flights per source; return the summary and the first ``keep`` results
-    of each source (for figures).
+    of each source (for figures). ``log_factory(source, seed)``, when given, returns a
+    context manager yielding the ``FlightLog`` of that flight (or None).
 
     Summary: ``{"seeds", "<source>": {key: mean, "<key>_std": std, "aborted": count}, ...,
     "per_seed": [{"seed", "force_source", ...}]}``.
@@ -68,7 +70,11 @@ def run_force_tracking(
         for s in range(seeds):
             if progress:
                 progress(f"{src} seed {s}")
-            r = fly_push(p, config, seed=s, estimator=_Fitted(est, rmse))
+            if log_factory is None:
+                r = fly_push(p, config, seed=s, estimator=_Fitted(est, rmse))
+            else:
+                with log_factory(src, s) as log:
+                    r = fly_push(p, config, seed=s, estimator=_Fitted(est, rmse), log=log)
             per_seed.append({"seed": s, **r.metrics})
             if s < keep:
                 kept.append(r)
