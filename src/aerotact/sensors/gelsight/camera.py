@@ -16,6 +16,7 @@ messages (``TipContact``, ``SurfacePoint``, poses, velocities).
 from __future__ import annotations
 
 import collections
+import functools
 import math
 
 import cv2
@@ -37,6 +38,16 @@ R_E_S = np.diag([-1.0, -1.0, 1.0])
 
 # Side of the periodic texture tile generated for each panel [mm] (textures are tileable).
 TILE_MM = 40.0
+
+
+@functools.lru_cache(maxsize=32)
+def _texture_tile(texture: str, seed: int, pitch_mm: float) -> np.ndarray:
+    """The periodic texture tile of one camera seed, shared by every camera of the process
+    (read-only): a tile takes ~0.1 s to make, and a batch of flights meets the same ones."""
+    rng = np.random.default_rng([seed, TEXTURE_CLASSES.index(texture)])
+    tile = make_texture(texture, rng, size_mm=TILE_MM, pitch_mm=pitch_mm)
+    tile.setflags(write=False)
+    return tile
 
 
 class TactileCameraConfig(BaseModel):
@@ -99,8 +110,7 @@ class GelSightCamera:
     def _tile(self, texture: str) -> np.ndarray:
         tile = self._tiles.get(texture)
         if tile is None:
-            rng = np.random.default_rng([self._tile_seed, TEXTURE_CLASSES.index(texture)])
-            tile = make_texture(texture, rng, size_mm=TILE_MM, pitch_mm=self.gel.pixel_pitch_mm)
+            tile = _texture_tile(texture, self._tile_seed, self.gel.pixel_pitch_mm)
             self._tiles[texture] = tile
         return tile
 
