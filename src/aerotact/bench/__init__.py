@@ -54,6 +54,7 @@ BUDGETS = {
     "tracking_force_knn": ("stages", "tracking_force_knn", "median_ms", 1.5, "ms", "max"),
     "texture_240x320": ("stages", "texture_onnx_240x320", "median_ms", 15.0, "ms", "max"),
     "texture_240x320_int8": ("stages", "texture_onnx_int8_240x320", "median_ms", 15.0, "ms", "max"),
+    "texture_240x320_int8_pre": ("stages", "texture_onnx_int8_pre_240x320", "median_ms", 15.0, "ms", "max"),
     "push_rtf_one_core": ("flights", "push", "real_time_factor", 5.0, "x real time", "min"),
     "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
 }
