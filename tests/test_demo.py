@@ -65,3 +65,49 @@ def test_cli_refuses_a_non_empty_out(tmp_path):
     assert (tmp_path / "x").read_text() == "keep me"
     r = CliRunner().invoke(app, ["demo", "--profile", "huge"])
     assert r.exit_code == 2 and "quick" in r.output
+
+
+LAUNCH = """
+import sys
+from aerotact import demo
+from tests.test_demo import TOY
+demo.PROFILES["toy"] = TOY
+from aerotact.cli import main
+sys.argv = ["aerotact", "demo", "--profile", "toy", "--out", sys.argv[1], "--cache", sys.argv[2]]
+main()
+"""
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_logs_readable(demo, tmp_path):
+    """SIGINT to the demo's process group during the flights: exit 130 within seconds, and
+    every log written so far (finished or cut short) opens."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from aerotact.logs import read_log
+
+    root, _ = demo
+    out = tmp_path / "out"
+    err = tmp_path / "err.txt"
+    with open(err, "w") as f:
+        p = subprocess.Popen([sys.executable, "-c", LAUNCH, str(out), str(root / "cache")], stderr=f,
+                             stdout=subprocess.DEVNULL, start_new_session=True,
+                             cwd=Path(__file__).resolve().parents[1],
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        t0 = time.time()
+        while "flights" not in err.read_text() and time.time() - t0 < 120:
+            time.sleep(0.2)
+        time.sleep(4.0)
+        os.killpg(p.pid, signal.SIGINT)
+        rc = p.wait(60)
+    assert rc == 130, err.read_text()[-2000:]
+    assert "interrupted" in err.read_text()
+    logs = sorted((out / "logs").glob("*.mcap"))
+    assert logs
+    for log in logs:
+        d = read_log(log)
+        assert not d.truncated and len(d.vehicle.t) > 0

@@ -104,8 +104,8 @@ def demo(
     except KeyboardInterrupt:
         bars._close()
         logs = sorted((out / "logs").glob("*.mcap")) if (out / "logs").is_dir() else []
-        typer.echo(f"\ninterrupted: {len(logs)} flight log(s) in {out / 'logs'} are closed and readable; "
-                   "the cache keeps what was finished (rerun to continue)", err=True)
+        typer.echo(f"\ninterrupted: {len(logs)} flight log(s) in {out / 'logs'} are closed and readable (a flight "
+                   "cut short ends where it stopped); the cache keeps what was finished (rerun to continue)", err=True)
         raise typer.Exit(code=130) from None
     except (ValueError, FileNotFoundError, OSError) as exc:
         bars._close()
