@@ -66,7 +66,8 @@ class BenchContext:
 
 
 def bench_render(fx: Fixtures, ctx: BenchContext) -> None:
-    """Contact mechanics, fast render, whole simulated frame; taxim beside fast when installed."""
+    """Contact mechanics, fast render, whole simulated frame (in contact, and untouched);
+    taxim beside fast when installed (render only, the same gel states and markers)."""
     from aerotact.sensors.gelsight import GelSightModel
     from aerotact.sensors.gelsight.markers import displaced_markers_px
 
@@ -80,6 +81,8 @@ def bench_render(fx: Fixtures, ctx: BenchContext) -> None:
     with pinned(ctx.cpu):
         ctx.stage("contact_mechanics", time_call(lambda i: m.gel_state(contacts[i % n]), ctx.repeat))
         ctx.stage("frame_fast", time_call(lambda i: m.frame(contacts[i % n], rng), ctx.repeat))
+        # about half the frames of a push flight: the gel untouched, the markers at rest
+        ctx.stage("frame_fast_no_contact", time_call(lambda i: m.frame(None, rng), ctx.repeat))
         fns = {"render_fast": lambda i: m.renderer.render(states[i % n], markers[i % n], rng)}
         try:
             taxim = GelSightModel(cfg, seed=0, renderer="taxim")

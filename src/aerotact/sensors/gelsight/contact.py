@@ -377,7 +377,7 @@ class GelContactModel:
         rot = np.array([[cb, -sb], [sb, cb]])
         forward = np.hstack([rot, (c_px + delta_px - rot @ c_px)[:, None]])
         return cv2.warpAffine(
-            texture_mm.astype(np.float32), forward, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+            np.asarray(texture_mm, np.float32), forward, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
         )
 
     def _normal_fields(
