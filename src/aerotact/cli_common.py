@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
-from typing import Any
 
 import typer
+
+from aerotact.jsonable import jsonable
 
 __all__ = ["_InputError", "_jsonable", "_emit", "_err", "_fail"]
 
@@ -16,17 +16,7 @@ class _InputError(Exception):
     pass
 
 
-def _jsonable(x: Any) -> Any:
-    """Plain JSON types; non-finite floats become null (strict JSON has no Infinity/NaN)."""
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "tolist"):
-        return _jsonable(x.tolist())
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    return x
+_jsonable = jsonable
 
 
 def _emit(obj: dict) -> None:

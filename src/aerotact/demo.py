@@ -20,7 +20,6 @@ their checksums hold (``aerotact.cache``); every flight is logged as MCAP under
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import subprocess
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from aerotact.cache import ArtifactCache
+from aerotact.jsonable import jsonable
 
 __all__ = ["DemoProfile", "PROFILES", "Progress", "run_demo", "DEFAULT_CACHE", "versions"]
 
@@ -435,20 +435,8 @@ def run_demo(
     timing["report"] = time.perf_counter() - t0
     timing["total_s"] = time.perf_counter() - t_all
     progress.done("report", timing["report"])
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=1) + "\n")
+    (out / "metrics.json").write_text(json.dumps(jsonable(metrics), indent=1) + "\n")
     return metrics
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "tolist"):
-        return _jsonable(x.tolist())
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    return x
 
 
 if __name__ == "__main__":  # pragma: no cover
