@@ -47,14 +47,13 @@ __all__ = [
     "time_side_by_side",
 ]
 
-# The issue's speed budgets: (section, entry, field, limit, unit, "max" or "min").
+# The speed budgets of the benchmark issue: (section, entry, field, limit, unit, "max" or "min").
 BUDGETS = {
     "render_fast": ("stages", "render_fast", "median_ms", 3.0, "ms", "max"),
-    "frame_fast": ("stages", "frame_fast", "median_ms", 3.0, "ms", "max"),
-    "tracking_force_knn": ("stages", "tracking_force_knn", "median_ms", 1.5, "ms", "max"),
-    "texture_240x320": ("stages", "texture_onnx_240x320", "median_ms", 15.0, "ms", "max"),
-    "texture_240x320_int8": ("stages", "texture_onnx_int8_240x320", "median_ms", 15.0, "ms", "max"),
-    "texture_240x320_int8_pre": ("stages", "texture_onnx_int8_pre_240x320", "median_ms", 15.0, "ms", "max"),
+    **{f"tracking_force_{e}": ("stages", f"tracking_force_{e}", "median_ms", 1.5, "ms", "max")
+       for e in ("knn", "knn_weighted", "ridge", "mlp")},
+    **{f"texture_240x320_{b}": ("stages", f"texture_{b}_240x320", "median_ms", 15.0, "ms", "max")
+       for b in ("eager", "onnx", "onnx_int8", "onnx_int8_pre")},
     "push_rtf_one_core": ("flights", "push", "real_time_factor", 5.0, "x real time", "min"),
     "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
 }
