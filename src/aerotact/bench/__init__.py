@@ -53,7 +53,7 @@ BUDGETS = {
     **{f"tracking_force_{e}": ("stages", f"tracking_force_{e}", "median_ms", 1.5, "ms", "max")
        for e in ("knn", "knn_weighted", "ridge", "mlp")},
     **{f"texture_240x320_{b}": ("stages", f"texture_{b}_240x320", "median_ms", 15.0, "ms", "max")
-       for b in ("eager", "onnx", "onnx_int8", "onnx_int8_pre")},
+       for b in ("eager", "onnx", "onnx_int8")},
     "push_rtf_one_core": ("flights", "push", "real_time_factor", 5.0, "x real time", "min"),
     "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
 }

@@ -205,9 +205,9 @@ class Fixtures:
 
     def texture_models(self, hw: tuple[int, int]) -> dict:
         """Texture models at input size ``hw``: ``eager`` (a :class:`TextureClassifier`),
-        ``onnx`` (fp32), ``onnx_int8`` (``texture.quantize_onnx``, static QDQ) and
-        ``onnx_int8_pre`` (the same after onnxruntime's ``quant_pre_process``): paths of
-        ONNX files (a session is built per thread count by the stage)."""
+        ``onnx`` (fp32) and ``onnx_int8`` (``texture.quantize_onnx``: onnxruntime's
+        pre-processing, then static QDQ): paths of ONNX files (a session is built per thread
+        count by the stage)."""
         cache = self.__dict__.setdefault("_texture", {})
         if hw in cache:
             return cache[hw]
@@ -247,30 +247,6 @@ class Fixtures:
         int8 = self.workdir / f"texture_{tag}_int8.onnx"
         if not int8.is_file():
             quantize_onnx(fp32, int8, calib, mode="static")
-        # The same quantisation after onnxruntime's pre-processing (BatchNorm folded into the
-        # convolutions, shapes inferred): without it 16 of ResNet18's 20 convolutions stay
-        # float between Dequantize/Quantize pairs and int8 is slower than fp32.
-        int8_pre = self.workdir / f"texture_{tag}_int8_pre.onnx"
-        if not int8_pre.is_file():
-            pre = self.workdir / f"texture_{tag}_pre.onnx"
-            _preprocess_for_quantisation(fp32, pre)
-            quantize_onnx(pre, int8_pre, calib, mode="static")
-        models["onnx"], models["onnx_int8"], models["onnx_int8_pre"] = fp32, int8, int8_pre
+        models["onnx"], models["onnx_int8"] = fp32, int8
         cache[hw] = models
         return models
-
-
-def _preprocess_for_quantisation(src: Path, dst: Path) -> None:
-    """onnxruntime's ``quant_pre_process`` (BatchNorm folding, shape inference), keeping the
-    model's aerotact header (``metadata_props``) that the texture loaders check."""
-    import onnx
-    from onnxruntime.quantization.shape_inference import quant_pre_process
-
-    quant_pre_process(str(src), str(dst))
-    meta = {p.key: p.value for p in onnx.load(str(src)).metadata_props}
-    m = onnx.load(str(dst))
-    del m.metadata_props[:]
-    for k, v in meta.items():
-        e = m.metadata_props.add()
-        e.key, e.value = k, v
-    onnx.save(m, str(dst))

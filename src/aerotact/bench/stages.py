@@ -152,7 +152,6 @@ def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
                 f"texture_eager_{tag}{sfx}": models["eager"],
                 f"texture_onnx_{tag}{sfx}": OnnxTextureModel(models["onnx"], num_threads=k),
                 f"texture_onnx_int8_{tag}{sfx}": OnnxTextureModel(models["onnx_int8"], num_threads=k),
-                f"texture_onnx_int8_pre_{tag}{sfx}": OnnxTextureModel(models["onnx_int8_pre"], num_threads=k),
             }
             calls = {name: (lambda i, mdl=mdl: mdl.predict_proba(frames[i % n])) for name, mdl in fns.items()}
             # one thread: pinned to the flight CPU; all threads: the whole machine
@@ -162,8 +161,6 @@ def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
             ctx.compare(f"texture_eager_over_onnx_{tag}{sfx}", f"texture_eager_{tag}{sfx}", f"texture_onnx_{tag}{sfx}")
             ctx.compare(f"texture_onnx_over_int8_{tag}{sfx}", f"texture_onnx_{tag}{sfx}",
                         f"texture_onnx_int8_{tag}{sfx}")
-            ctx.compare(f"texture_onnx_over_int8_pre_{tag}{sfx}", f"texture_onnx_{tag}{sfx}",
-                        f"texture_onnx_int8_pre_{tag}{sfx}")
     ctx.result["notes"]["texture"] = "; ".join(
         f"{k}: {v}" for k, v in fx.notes.items() if k.startswith("texture_"))
 

@@ -628,6 +628,14 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
         if calibration is None or len(calibration) == 0:
             raise ValueError("static quantisation needs calibration frames (N, H, W, 3) uint8")
         x = src.preprocess(calibration)
+        # BatchNorm folded and shapes inferred first: without it onnxruntime leaves 16 of
+        # ResNet18's 20 convolutions in float between Dequantize/Quantize pairs and the "int8"
+        # model is 1.4x slower than fp32 (docs/performance.md); with it every conv is int8.
+        import tempfile
+
+        tmp = tempfile.TemporaryDirectory()
+        pre = Path(tmp.name) / "pre.onnx"
+        _preprocess_for_quantisation(Path(fp32_path), pre)
 
         class _Reader(q.CalibrationDataReader):
             def __init__(self):
@@ -636,15 +644,32 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
             def get_next(self):
                 return next(self.it, None)
 
-        q.quantize_static(str(fp32_path), str(out_path), _Reader(), quant_format=q.QuantFormat.QDQ,
+        q.quantize_static(str(pre), str(out_path), _Reader(), quant_format=q.QuantFormat.QDQ,
                           per_channel=True, activation_type=q.QuantType.QUInt8, weight_type=q.QuantType.QInt8,
                           calibrate_method=q.CalibrationMethod.MinMax)
+        tmp.cleanup()
     else:
         raise ValueError(f"quantisation mode {mode!r}; allowed: 'static', 'dynamic'")
     m = onnx.load(str(out_path))
     _set_meta(m, {**header, "quantization": f"int8-{mode}"})
     onnx.save(m, str(out_path))
     return Path(out_path)
+
+
+def _preprocess_for_quantisation(src: Path, dst: Path) -> None:
+    """onnxruntime's ``quant_pre_process`` (BatchNorm folding, shape inference), keeping the
+    model's aerotact header (``metadata_props``) that the texture loaders check."""
+    import onnx
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    quant_pre_process(str(src), str(dst))
+    meta = {p.key: p.value for p in onnx.load(str(src)).metadata_props}
+    m = onnx.load(str(dst))
+    del m.metadata_props[:]
+    for k, v in meta.items():
+        e = m.metadata_props.add()
+        e.key, e.value = k, v
+    onnx.save(m, str(dst))
 
 
 class OnnxTextureModel:
