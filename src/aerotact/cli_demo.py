@@ -99,6 +99,9 @@ def demo(
         _fail(exc)
     bars = _Bars()
     typer.echo(f"aerotact demo ({profile}) -> {out}", err=True)
+    if live:
+        typer.echo(f"live: open ws://localhost:{live_port} in Foxglove (Open connection -> Foxglove WebSocket); "
+                   "flights run one after another, each on this port", err=True)
     try:
         metrics = run_demo(profile, out, cache, rebuild, live=kw, workers=workers, progress=bars)
     except KeyboardInterrupt:
