@@ -111,3 +111,17 @@ def test_ctrl_c_stops_cleanly_and_keeps_logs_readable(demo, tmp_path):
     for log in logs:
         d = read_log(log)
         assert not d.truncated and len(d.vehicle.t) > 0
+
+
+def test_texture_tour_cli_bad_inputs(tmp_path):
+    run = CliRunner().invoke
+    r = run(app, ["experiment", "texture-tour", "--force-model", str(tmp_path / "no.force")])
+    assert r.exit_code == 2 and "no.force" in r.output and "make demo" in r.output
+    r = run(app, ["experiment", "texture-tour", "--passes", "0"])
+    assert r.exit_code == 2 and "--passes" in r.output
+    r = run(app, ["experiment", "texture-tour", "--force-source", "gps"])
+    assert r.exit_code == 2 and "gps" in r.output
+    r = run(app, ["fly", "texture_tour", "--force-model", str(tmp_path / "no.force")])
+    assert r.exit_code == 2 and "not found" in r.output
+    r = run(app, ["scenarios", "--json"])
+    assert "texture_tour" in json.loads(r.stdout)["scenarios"]

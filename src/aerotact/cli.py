@@ -87,6 +87,9 @@ def scenarios(
     rows["push"] = {"description": "Take off, approach the wall, push at --force-ref for 12 s with the "
                     "hybrid motion-force controller, retreat, land (tactile pipeline in the loop).",
                     "duration_s": None}
+    rows["texture_tour"] = {"description": "Take off, touch each of the six textured panels twice at 5 N for "
+                            "11 s without landing, classifying every tactile frame (the paper's Fig. 5; "
+                            "same as `aerotact experiment texture-tour`).", "duration_s": None}
     if as_json:
         _emit({"scenarios": rows})
         return
@@ -135,7 +138,7 @@ def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_
 
 @app.command()
 def fly(
-    scenario: str = typer.Argument(..., help="Scenario name (see `aerotact scenarios`), or `push`."),
+    scenario: str = typer.Argument(..., help="Scenario name (see `aerotact scenarios`), `push` or `texture_tour`."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Flight time [s]."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every noise source."),
     out: Optional[Path] = typer.Option(
@@ -165,6 +168,14 @@ def fly(
         _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps,
                       tactile_bias_n, force_model, config, as_json, bias_state, adaptive_tactile,
                       (live, live_port, pace))
+        return
+    if scenario == "texture_tour":
+        from aerotact import cli_demo
+
+        cli_demo.experiment_texture_tour(seed=seed or 0, passes=2, force_model=force_model,
+                                         texture_model=cli_demo.DEFAULT_TEXTURE_MODEL, force_source=force_source,
+                                         out=out, force=False, live=live, live_port=live_port, pace=pace,
+                                         as_json=as_json)
         return
     if live:
         _fail(_InputError("--live streams push flights (`aerotact fly push --live`); the scenarios are "
