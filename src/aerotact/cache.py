@@ -5,7 +5,8 @@ Each artifact ``NAME`` is a file (or a file and its companions) with a manifest
 An artifact is reused only when the parameters match and every file still hashes to its
 manifest; anything else (missing, truncated, edited, made with other parameters) is rebuilt.
 Files are written under a temporary name and moved into place, so an interrupted build never
-leaves a file that looks finished.
+leaves a file that looks finished. One cache folder serves one process at a time (two demos
+building into the same folder at once would share the temporary names).
 """
 
 from __future__ import annotations
@@ -101,10 +102,9 @@ class ArtifactCache:
         os.replace(tmp, target)
         for c in companions:
             ctmp = self.path(c).with_name(Path(c).stem + ".tmp" + Path(c).suffix)
-            if ctmp.is_file():
-                os.replace(ctmp, self.path(c))
-            if not self.path(c).is_file():
-                raise FileNotFoundError(f"building {name} did not write its companion {c}")
+            if not ctmp.is_file():  # an old companion must not pass for the new one
+                raise FileNotFoundError(f"building {name} did not write its companion {ctmp.name}")
+            os.replace(ctmp, self.path(c))
         files = {f: {"sha256": _sha256(self.path(f)), "bytes": self.path(f).stat().st_size}
                  for f in (name, *companions)}
         self._manifest(name).write_text(json.dumps({"params": params, "files": files}, indent=1) + "\n")

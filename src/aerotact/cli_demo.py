@@ -108,7 +108,8 @@ def demo(
         bars._close()
         logs = sorted((out / "logs").glob("*.mcap")) if (out / "logs").is_dir() else []
         typer.echo(f"\ninterrupted: {len(logs)} flight log(s) in {out / 'logs'} are closed and readable (a flight "
-                   "cut short ends where it stopped); the cache keeps what was finished (rerun to continue)", err=True)
+                   "cut short ends where it stopped); the cache keeps the datasets and models already built (a rerun "
+                   "reuses them)", err=True)
         raise typer.Exit(code=130) from None
     except (ValueError, FileNotFoundError, OSError) as exc:
         bars._close()

@@ -133,7 +133,8 @@ def _force_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress)
     from aerotact.perception.force import load_model
 
     timing = {}
-    params = {"n_train": profile.force_train, "n_test": profile.force_test, "seed": 0, "sensor_seed": 0}
+    params = {"n_train": profile.force_train, "n_test": profile.force_test, "seed": 0, "sensor_seed": 0,
+              "code": _code_digest(*_FORCE_CODE)}
     t0 = time.perf_counter()
     progress.stage("force_data", profile.force_train + profile.force_test, "press")
 
@@ -156,7 +157,7 @@ def _force_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress)
     def build_model(tmp: Path) -> None:
         fit.update(train_force_model(ds, "knn", tmp, str(data_path)))
 
-    model_params = {"data": _digest(cache, "force.h5"), "model": "knn"}
+    model_params = {"data": _digest(cache, "force.h5"), "model": "knn", "code": _code_digest("aerotact.perception.force")}
     model_path, _ = cache.get_or_build("force_knn.force", model_params, build_model, validate=load_model)
     _, header = load_model(model_path)
     meta = header.get("metadata", {})
@@ -174,6 +175,30 @@ def _force_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress)
     }
 
 
+def _code_digest(*modules: str) -> str:
+    """SHA-256 of the source of the modules (and packages) that make an artifact, so a cached
+    dataset or model is rebuilt when the code that made it changes, not only its parameters."""
+    import hashlib
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in modules:
+        spec = importlib.util.find_spec(name)
+        origin = Path(spec.origin) if spec and spec.origin else None
+        files = sorted(origin.parent.glob("*.py")) if origin and origin.name == "__init__.py" else [origin]
+        for f in files:
+            if f is not None and f.is_file():
+                h.update(f.name.encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+# What each cached artifact is made by (its code digest is part of the cache parameters).
+_FORCE_CODE = ("aerotact.datasets.force", "aerotact.sensors.gelsight", "aerotact.perception.markers")
+_TEXTURE_CODE = ("aerotact.datasets.texture", "aerotact.sensors.gelsight")
+_TRAIN_CODE = ("aerotact.perception.texture",)
+
+
 def _digest(cache: ArtifactCache, name: str) -> str:
     m = json.loads((cache.root / f"{name}.manifest.json").read_text())
     return m["files"][name]["sha256"]
@@ -187,7 +212,8 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     timing = {}
     n = profile.texture_per_class
     nv = max(8, n // 5)
-    params = {"per_class": n, "val_per_class": nv, "test_per_class": nv, "seed": 0}
+    params = {"per_class": n, "val_per_class": nv, "test_per_class": nv, "seed": 0,
+              "code": _code_digest(*_TEXTURE_CODE)}
     t0 = time.perf_counter()
     progress.stage("texture_data", 7 * (n + 2 * nv), "frame")
 
@@ -219,7 +245,11 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         export_onnx(clf, tmp.with_suffix(".onnx"))
         Path(str(tmp) + ".ckpt").unlink(missing_ok=True)
 
-    mparams = {"data": _digest(cache, "texture.h5"), "preset": profile.texture_preset, **preset}
+    import onnxruntime
+    import torch
+
+    mparams = {"data": _digest(cache, "texture.h5"), "preset": profile.texture_preset, **preset,
+               "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx",),
                                     validate=lambda p: OnnxTextureModel(p.with_suffix(".onnx"), 1))
     onnx_path = pt_path.with_suffix(".onnx")
@@ -304,15 +334,24 @@ def _run_jobs(jobs: list[_Job], workers: int, on_done: Callable) -> None:
 
     # spawn, not fork: the parent has torch and onnxruntime thread pools that a fork would copy
     # in a broken state.
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        futs = [pool.submit(_run_job, j) for j in jobs]
-        try:
-            for f in as_completed(futs):
-                on_done(f.result())
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+    futs = [pool.submit(_run_job, j) for j in jobs]
+    try:
+        for f in as_completed(futs):
+            on_done(f.result())
+    except BaseException:
+        # Ctrl-C or a failed flight: do not wait for the flights still running (the tour takes
+        # minutes). Workers that got the SIGINT themselves have closed their logs already;
+        # the others are stopped here, and their logs read back up to the last flush.
+        procs = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.join(2.0)
+            if proc.is_alive():
+                proc.terminate()
+        raise
+    pool.shutdown(wait=True)
 
 
 # ----------------------------------------------------------------------------- main job
@@ -353,9 +392,9 @@ def run_demo(
     from aerotact.report import write_report
     from aerotact.sim.push import FORCE_SOURCES, PushConfig
 
-    prof = PROFILES[profile] if isinstance(profile, str) else profile
     if isinstance(profile, str) and profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
+    prof = PROFILES[profile] if isinstance(profile, str) else profile
     progress = progress or Progress()
     out = Path(out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)

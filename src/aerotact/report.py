@@ -252,7 +252,7 @@ def write_report(out: str | Path, metrics: dict, kept: list, tour, force_dataset
               f"{ft['seeds']} push flights per force source, a texture tour touching each of the six panels "
               f"{prof['tour_passes']} times. Everything is simulated (MuJoCo vehicle and wall, simulated GelSight "
               f"and F/T sensors) and goes through the real perception, estimation and control code. "
-              f"Total {tv['total_s'] / 60:.1f} min."),
+              f"Total {tv['total_s'] / 60:.1f} min before the report was written."),
         ("p", "Paper: Guo, He, Mousaei, Geng, Shi, Scherer, \"Aerial Interaction with Tactile Sensing\" (CMU). "
               "Its numbers come from real flights; ours from simulation, so they are a check of the method, "
               "not a replica of the hardware."),
@@ -267,6 +267,8 @@ def write_report(out: str | Path, metrics: dict, kept: list, tour, force_dataset
               "and the normal axis carries most of the error (docs/force.md compares four estimators)."),
         ("img", figs["force_estimation"], "kNN estimate against the true force on the test presses (sensor frame)."),
         ("h", 2, "2. Force tracking: F/T, tactile and fused feedback (Table II)"),
+        ("p", "The paper's controller-performance table and Fig. 3 (the table compiles as Table III in the "
+              "paper's PDF; the project calls it Table II, as the issue that specified it did)."),
     ]
     srcs = [s for s in ("ft", "tactile", "fused") if s in ft]
     labels = [("force_rmse_n", "Force RMSE (N)"), ("force_overshoot_n", "Force overshoot (N)"),
@@ -301,7 +303,8 @@ def write_report(out: str | Path, metrics: dict, kept: list, tour, force_dataset
              f"({sum(c['correct_end'] for c in ts['contacts'])}/{len(ts['contacts'])})",
              f"{PAPER_TEXTURE['accuracy_post_contact']:.0%}"],
             ["median time to a stable correct belief (s)", _fmt(ts["time_to_correct_s_median"]), "-"],
-            ["contacts reached / planned", f"{ts['contacts_reached']} / {len(ts['expected'])}", "-"],
+            ["contacts reached / planned", f"{ts['contacts_reached']} / {len(ts['expected'])}"
+             + (f" (aborted: {ts['abort_reason']})" if ts.get("aborted") else ""), "-"],
         ]),
         ("table", ["contact", "texture", "start (s)", "length (s)", "accuracy", "belief at end", "time to correct (s)"],
          [[str(i + 1), c["texture"], _fmt(c["t_start"], 1), _fmt(c["t_end"] - c["t_start"], 1),

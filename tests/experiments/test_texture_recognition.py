@@ -63,3 +63,25 @@ def test_metrics_on_known_records():
 def test_metrics_need_labels():
     with pytest.raises(ValueError, match="without a texture model"):
         tour_metrics({"t": np.zeros(3), "truth_texture": np.zeros(3, int), "truth_contact": np.zeros(3, bool)})
+
+
+def test_bridged_gap_does_not_delay_time_to_correct():
+    """A 0.1 s lift-off inside a contact (bridged) while the belief stays right."""
+    f = _record([("wood_grain", 5.0, lambda i, tid: 0 if i < 3 else tid)])
+    k0 = 60 + 60  # the gap before + 2 s into the contact
+    f["truth_contact"][k0:k0 + 3] = False
+    f["truth_texture"][k0:k0 + 3] = 0
+    m = tour_metrics(f)
+    assert len(m["contacts"]) == 1
+    assert m["contacts"][0]["time_to_correct_s"] == pytest.approx(3 / 30, abs=1e-9)
+
+
+def test_truth_is_mapped_onto_the_model_classes_by_name():
+    f = _record([("flat", 2.0, lambda i, tid: tid)])
+    # a model whose class order differs from the simulator's
+    classes = ("flat", "none", "wood_grain", "marble_mosaic", "quartz_stone", "diamond_vinyl", "foam_mat")
+    f["label"] = np.where(f["truth_contact"], 0, 1)
+    m = tour_metrics(f, classes)
+    assert m["accuracy_per_step"] == 1.0 and m["contacts"][0]["texture"] == "flat"
+    with pytest.raises(ValueError, match="do not include"):
+        tour_metrics(f, ("none", "wood_grain"))

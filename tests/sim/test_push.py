@@ -132,3 +132,21 @@ def test_bad_contact_points_rejected():
         fly_push(PushConfig(), snapshot_every=-1)
     with pytest.raises(FileNotFoundError, match="aerotact train texture"):
         fly_push(PushConfig(texture_model="/nonexistent/tex.onnx"), estimator=object())
+
+
+def test_abort_on_the_second_approach_does_not_jump_back_to_the_first_contact():
+    R_wall = np.eye(3)[:, [1, 2, 0]]
+    pts = np.array([[2.0, -0.5, 1.5], [2.0, 0.5, 1.5]])
+    m = PushMission(MissionConfig(force_time_s=1.0), TrajectoryConfig(), np.array([0, 0, 0.25]), pts, R_wall,
+                    np.array([0.73, 0, 0]), 0.25)
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    m.update(102.1, _state(m.hover_p), True, 5.0)  # -> TRANSIT
+    t = m.traj.end_time + 0.01
+    m.update(t, _state(m.hover_p), False, 0.0)  # -> APPROACH of contact 2
+    assert m.phase == Phase.APPROACH
+    here = m.traj.sample(t + 0.5).p
+    m.update(t + 0.5, _state(here), False, 30.0)  # over the limit
+    assert m.phase == Phase.RETREAT
+    start = m.traj.sample(t + 0.5).p
+    assert start == pytest.approx(here, abs=1e-6) and start[1] > 0.4  # not back at y = -0.5

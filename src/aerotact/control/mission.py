@@ -139,8 +139,9 @@ class PushMission:
     def abort(self, t: float, reason: str) -> None:
         if self.phase in (Phase.TAKEOFF, Phase.APPROACH, Phase.FORCE, Phase.TRANSIT):
             self.abort_reason = reason
-            # Between contacts the vehicle is on its way: retreat from where the reference is.
-            self._retreat(t, self.traj.sample(t).p if self.phase == Phase.TRANSIT else None)
+            # In contact the vehicle holds its contact point; otherwise it is on its way (take-off,
+            # approach, between contacts): retreat from where the reference is now.
+            self._retreat(t, None if self.phase == Phase.FORCE else self.traj.sample(t).p)
 
     def _retreat(self, t: float, p_now: np.ndarray | None = None) -> None:
         if self.phase == Phase.FORCE:
@@ -180,6 +181,7 @@ class PushMission:
         )
         self.contact_p = self.contact_points[self.i_contact]
         self.hover_p = nxt
+        self._hold_p = None
         self._lost_since = math.nan
         self._begin(Phase.TRANSIT, t)
 

@@ -1,4 +1,4 @@
-"""The texture tour (paper Sec. IV-B, Fig. 5): one continuous flight past a wall of six
+"""The texture tour (paper Sec. IV-B, Figs. 4 and 5): one continuous flight past a wall of six
 textured panels, touching each panel twice at about 5 N for at least 10 s without landing,
 classifying every tactile frame online (30 Hz) with the temporal belief.
 
@@ -14,8 +14,10 @@ Metrics (docs/texture.md, "Texture tour"):
 - ``accuracy_post_contact``: the fraction of contacts whose belief at the last frame in
   contact is right (paper: 100 %). A contact is a run of touching frames (gaps below 0.2 s
   bridged) lasting at least 1 s: brushes of the pad on approach do not count as contacts.
-- ``time_to_correct_s``: per contact, from its first touching frame to the first frame from
-  which the label stays right until the contact ends (``inf`` if it never does).
+  ``run_texture_tour`` counts planned contacts the flight never reached as wrong.
+- ``time_to_correct_s``: per contact, from its first touching frame to the first touching
+  frame from which the label stays right until the contact ends (``inf``, ``null`` in JSON,
+  if it never does).
 - ``confusion_matrix``: all frames of the flight, rows the truth (``none`` when not
   touching), columns the belief label.
 """
@@ -87,8 +89,12 @@ def _runs(mask: np.ndarray, t: np.ndarray, gap_s: float) -> list[tuple[int, int]
 
 
 def tour_metrics(frames: dict, classes: Sequence[str] = TEXTURE_CLASSES, min_contact_s: float = 1.0,
-                 gap_s: float = 0.2) -> dict:
+                 gap_s: float = 0.2, truth_classes: Sequence[str] = TEXTURE_CLASSES) -> dict:
     """Score a flight's per-frame record (``PushResult.frames`` with a texture model).
+
+    ``frames["label"]`` indexes ``classes`` (the model's); ``frames["truth_texture"]`` indexes
+    ``truth_classes`` (the simulator's ``TEXTURE_CLASSES``); truth is mapped onto the model's
+    classes by name.
 
     Returns ``{"accuracy_per_step", "accuracy_post_contact", "time_to_correct_s_median",
     "time_to_correct_s", "classes", "confusion_matrix", "contacts": [{"texture", "t_start",
@@ -98,7 +104,12 @@ def tour_metrics(frames: dict, classes: Sequence[str] = TEXTURE_CLASSES, min_con
     if "label" not in frames:
         raise ValueError("the flight ran without a texture model: no labels to score")
     t = np.asarray(frames["t"], float)
-    truth = np.asarray(frames["truth_texture"], int)
+    truth_sim = np.asarray(frames["truth_texture"], int)
+    missing = sorted({truth_classes[i] for i in set(truth_sim.tolist()) if i >= 0} - set(classes))
+    if missing:
+        raise ValueError(f"the wall has textures {missing} that the model's classes {list(classes)} do not include")
+    remap = np.array([list(classes).index(c) if c in classes else -1 for c in truth_classes])
+    truth = np.where(truth_sim >= 0, remap[np.maximum(truth_sim, 0)], -1)
     touching = np.asarray(frames["truth_contact"], bool)
     label = np.asarray(frames["label"], int)
     none_id = list(classes).index("none")
@@ -114,8 +125,9 @@ def tour_metrics(frames: dict, classes: Sequence[str] = TEXTURE_CLASSES, min_con
         seg = slice(i0, i1 + 1)
         tid = int(np.bincount(truth[seg][touching[seg]]).argmax())
         ok = right[seg]
-        # first frame from which the label stays right to the end of the contact
-        wrong = np.flatnonzero(~ok)
+        # first frame from which the label stays right to the end of the contact (frames of a
+        # bridged gap, not touching, do not count either way)
+        wrong = np.flatnonzero((label[seg] != tid) & touching[seg])
         k = 0 if wrong.size == 0 else int(wrong[-1]) + 1
         ttc = float(t[i0 + k] - t[i0]) if k < ok.size else math.inf
         contacts.append({
@@ -179,8 +191,12 @@ def run_texture_tour(
     recognizer, tex_path = (None, texture_model) if isinstance(texture_model, (str, Path)) else (texture_model, "")
     p = replace(base, force_model=force_model, contacts_uv_m=pts, texture_model=tex_path, mission=mission)
     r = fly_push(p, cfg, seed=seed, estimator=estimator, texture=recognizer, log=log, snapshot_every=snapshot_every)
-    classes = tuple(recognizer.classes) if recognizer is not None else TEXTURE_CLASSES
+    classes = tuple(recognizer.classes) if recognizer is not None else _model_classes(tex_path)
     summary = tour_metrics(r.frames, classes)
+    planned = len(pts)
+    if summary["contacts"] and len(summary["contacts"]) < planned:
+        # an aborted tour: the contacts it never made count as wrong
+        summary["accuracy_post_contact"] = sum(c["correct_end"] for c in summary["contacts"]) / planned
     summary.update({
         "expected": list(tex),
         "contacts_reached": len(r.mission["contacts"]),
@@ -190,6 +206,12 @@ def run_texture_tour(
         "real_time_factor": r.metrics["real_time_factor"],
     })
     return summary, r
+
+
+def _model_classes(path) -> tuple[str, ...]:
+    from aerotact.perception.texture import load_model
+
+    return tuple(load_model(path, num_threads=1).classes)
 
 
 def plot_tour(result: PushResult, summary: dict, path: str | Path) -> Path:
