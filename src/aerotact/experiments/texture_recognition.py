@@ -42,8 +42,11 @@ __all__ = ["PAPER_TEXTURE", "TOUR_MISSION", "tour_contacts", "run_texture_tour",
 PAPER_TEXTURE = {"accuracy_per_step": 0.934, "accuracy_post_contact": 1.0}
 
 # The tour's timing: a shorter stand-off than the single push (the approach is the slow part)
-# and 11 s of force control per contact (the issue asks for at least 10 s).
-TOUR_MISSION = MissionConfig(standoff_m=0.10, force_time_s=11.0, hover_s=0.5)
+# and 11 s of force control per contact (the issue asks for at least 10 s). The approach aims
+# 3 cm past the face, not 1.5: on a relief texture (foam mat) the pad can meet the surface
+# only at the end of a 1.5 cm overtravel, nearly at rest, pressing ~0.7 N, under the contact
+# detector's threshold for over a second (seen on the second foam contact).
+TOUR_MISSION = MissionConfig(standoff_m=0.10, overtravel_m=0.03, force_time_s=11.0, hover_s=0.5)
 
 
 def tour_contacts(config: Config | None = None, passes: int = 2, v_offset_m: float = 0.05
