@@ -79,8 +79,9 @@ main()
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_logs_readable(demo, tmp_path):
-    """SIGINT to the demo's process group during the flights: exit 130 within seconds, and
-    every log written so far (finished or cut short) opens."""
+    """SIGINT to the demo's process group during the flights: exit 130 within seconds; every
+    log written so far opens, and those of finished flights are intact (a flight cut short
+    may end in a partial chunk, which reads back up to its last flush)."""
     import os
     import signal
     import subprocess
@@ -110,7 +111,9 @@ def test_ctrl_c_stops_cleanly_and_keeps_logs_readable(demo, tmp_path):
     assert logs
     for log in logs:
         d = read_log(log)
-        assert not d.truncated and len(d.vehicle.t) > 0
+        assert len(d.vehicle.t) > 0  # every log reads back
+        if len(d.mode.phase) and d.mode.phase[-1] == "DONE":
+            assert not d.truncated, log  # a finished flight's log is intact
 
 
 def test_texture_tour_cli_bad_inputs(tmp_path):

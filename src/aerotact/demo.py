@@ -343,11 +343,12 @@ def _run_jobs(jobs: list[_Job], workers: int, on_done: Callable) -> None:
         # Ctrl-C or a failed flight: do not wait for the flights still running (the tour takes
         # minutes). Workers that got the SIGINT themselves have closed their logs already;
         # the others are stopped here, and their logs read back up to the last flush.
+        # (Closing a log writes its index: give a worker that is closing one 15 s.)
         procs = list(getattr(pool, "_processes", {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             if proc.is_alive():
-                proc.join(2.0)
+                proc.join(15.0)
             if proc.is_alive():
                 proc.terminate()
         raise
