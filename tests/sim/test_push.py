@@ -111,15 +111,21 @@ def test_multi_contact_mission_visits_each_point_without_landing():
     assert d["t_force_start"] == pytest.approx(101.0) and d["t_force_end"] == pytest.approx(103.1)
 
 
-def test_abort_during_transit_retreats_from_where_it_is():
+def _in_transit(y: float) -> PushMission:
+    """A two-contact mission (at y = -+``y``) just past its first contact, now in TRANSIT."""
     R_wall = np.eye(3)[:, [1, 2, 0]]
-    pts = np.array([[2.0, -0.4, 1.5], [2.0, 0.4, 1.5]])
+    pts = np.array([[2.0, -y, 1.5], [2.0, y, 1.5]])
     m = PushMission(MissionConfig(force_time_s=1.0), TrajectoryConfig(), np.array([0, 0, 0.25]), pts, R_wall,
                     np.array([0.73, 0, 0]), 0.25)
     m.update(100.0, _state(m.hover_p), False, 0.0)
     m.update(101.0, _state(m.hover_p), True, 3.0)
     m.update(102.1, _state(m.hover_p), True, 5.0)
     assert m.phase == Phase.TRANSIT
+    return m
+
+
+def test_abort_during_transit_retreats_from_where_it_is():
+    m = _in_transit(0.4)
     here = m.traj.sample(102.5).p
     m.abort(102.5, "test")
     assert m.phase == Phase.RETREAT and m.traj.sample(102.5).p == pytest.approx(here, abs=1e-6)
@@ -135,13 +141,7 @@ def test_bad_contact_points_rejected():
 
 
 def test_abort_on_the_second_approach_does_not_jump_back_to_the_first_contact():
-    R_wall = np.eye(3)[:, [1, 2, 0]]
-    pts = np.array([[2.0, -0.5, 1.5], [2.0, 0.5, 1.5]])
-    m = PushMission(MissionConfig(force_time_s=1.0), TrajectoryConfig(), np.array([0, 0, 0.25]), pts, R_wall,
-                    np.array([0.73, 0, 0]), 0.25)
-    m.update(100.0, _state(m.hover_p), False, 0.0)
-    m.update(101.0, _state(m.hover_p), True, 3.0)
-    m.update(102.1, _state(m.hover_p), True, 5.0)  # -> TRANSIT
+    m = _in_transit(0.5)
     t = m.traj.end_time + 0.01
     m.update(t, _state(m.hover_p), False, 0.0)  # -> APPROACH of contact 2
     assert m.phase == Phase.APPROACH
