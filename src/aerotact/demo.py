@@ -236,20 +236,30 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     progress.stage("texture_model", cfg.epochs * len(ds["train"]), "frame")
     hist: dict = {}
 
-    def build_model(tmp: Path) -> None:
-        clf, h = train_classifier(ds["train"], ds["val"], replace(cfg, checkpoint=str(tmp) + ".ckpt"), ds.classes,
-                                  ds.frame_shape, progress=progress.advance, log=progress.note)
-        hist.update(h)
-        clf.info["data"] = str(data_path)
-        clf.save(tmp)
-        export_onnx(clf, tmp.with_suffix(".onnx"))
-        Path(str(tmp) + ".ckpt").unlink(missing_ok=True)
+    import hashlib
 
     import onnxruntime
     import torch
 
     mparams = {"data": _digest(cache, "texture.h5"), "preset": profile.texture_preset, **preset,
                "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
+    # The per-epoch checkpoint is named after everything the model depends on, so an interrupted
+    # training resumes where it stopped (paper preset: ~9 min an epoch) and never on other data.
+    key = hashlib.sha256(json.dumps(mparams, sort_keys=True).encode()).hexdigest()[:12]
+    ckpt = cache.root / f"texture.{key}.ckpt"
+
+    def build_model(tmp: Path) -> None:
+        resume = ckpt.is_file() and _checkpoint_loads(ckpt)
+        if resume:
+            progress.note(f"texture training: resuming from {ckpt.name}")
+        clf, h = train_classifier(ds["train"], ds["val"], replace(cfg, checkpoint=str(ckpt), resume=resume),
+                                  ds.classes, ds.frame_shape, progress=progress.advance, log=progress.note)
+        hist.update(h)
+        clf.info["data"] = str(data_path)
+        clf.save(tmp)
+        export_onnx(clf, tmp.with_suffix(".onnx"))
+        ckpt.unlink(missing_ok=True)
+
     pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx",),
                                     validate=lambda p: OnnxTextureModel(p.with_suffix(".onnx"), 1))
     onnx_path = pt_path.with_suffix(".onnx")
@@ -264,6 +274,19 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
             "metrics": {"test_accuracy": test["accuracy"], "n_test": test["n"], "input_size": list(cfg.input_size),
                         "preset": profile.texture_preset, "confusion_matrix": test["confusion_matrix"],
                         "classes": list(ds.classes)}}
+
+
+def _checkpoint_loads(path: Path) -> bool:
+    """Whether a training checkpoint reads back (one cut short while being written does not: it
+    is deleted and training starts over)."""
+    import torch
+
+    try:
+        torch.load(path, map_location="cpu", weights_only=False)
+        return True
+    except Exception:  # a truncated or foreign file, whatever the unpickler raises
+        path.unlink(missing_ok=True)
+        return False
 
 
 # ----------------------------------------------------------------------------- flights

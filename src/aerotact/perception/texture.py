@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -543,10 +544,13 @@ def train_classifier(
                 f"val acc {val_acc:.4f} ({rec['epoch_s']:.0f} s)")
         if ckpt is not None:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
+            # written beside and moved into place: an interrupt mid-write keeps the last good one
+            part = ckpt.with_name(ckpt.name + ".part")
             torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                         "best_state": best_state, "history": hist, "epoch": epoch, "mean": mean, "std": std,
                         "np_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                        "input_size": list(cfg.input_size), "classes": list(classes)}, ckpt)
+                        "input_size": list(cfg.input_size), "classes": list(classes)}, part)
+            os.replace(part, ckpt)
         if out_of_time:
             stopped = "time_limit"
             break
