@@ -49,6 +49,10 @@ class ArtifactCache:
     def _manifest(self, name: str) -> Path:
         return self.root / f"{name}.manifest.json"
 
+    def digest(self, name: str) -> str:
+        """SHA-256 of a built artifact, from its manifest (to key what is made from it)."""
+        return json.loads(self._manifest(name).read_text())["files"][name]["sha256"]
+
     def check(self, name: str, params: dict, companions: Sequence[str] = ()) -> str:
         """``"ok"`` when ``name`` (and its companion files) can be reused; otherwise the reason."""
         files = [name, *companions]

@@ -612,7 +612,7 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
         if out is not None and out.exists() and not out.is_dir():
             raise _InputError(f"--out {str(out)!r} exists and is not a folder")
         typer.echo(f"flying push ({force_source}, {force_ref:g} N) ...", err=True)
-        with _flight_log(out / "flight.mcap" if out else None, kw) as log:
+        with cli_logs.open_flight_log(out / "flight.mcap" if out else None, kw) as log:
             res = fly_push(push, cfg, seed=seed or 0, duration_s=duration, log=log)
     except KeyboardInterrupt:
         typer.echo("\ninterrupted; the flight log is closed and readable", err=True)
@@ -636,23 +636,6 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
         f"(std {m['pos_std_mm']:.2f}), contact {m['contact_time_s']:.1f} s, real-time factor "
         f"{m['real_time_factor']:.1f}" + (f", ABORTED: {res.metrics['abort_reason']}" if m["aborted"] else "")
     )
-
-
-def _flight_log(path: Optional[Path], live_kw: dict):
-    """The flight's log: an MCAP file at ``path`` and/or the live view; a null context if neither."""
-    from contextlib import nullcontext
-
-    if path is None and not live_kw.get("live"):
-        return nullcontext(None)
-    from aerotact.logs import FlightLog
-
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    log = FlightLog(path, overwrite=True, **live_kw)
-    banner = cli_logs.live_banner(log)
-    if banner:
-        typer.echo(banner, err=True)
-    return log
 
 
 experiment_app = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
@@ -690,7 +673,7 @@ def experiment_force_tracking(
         kw = cli_logs.live_kwargs(live, live_port, pace)
 
         def logs(src, s):
-            return _flight_log(out / "logs" / f"push_{src}_seed{s}.mcap" if out else None, kw)
+            return cli_logs.open_flight_log(out / "logs" / f"push_{src}_seed{s}.mcap" if out else None, kw)
 
         with tqdm(total=3 * seeds, desc="force tracking", unit="flight", file=sys.stderr) as bar:
             summary, kept = run_force_tracking(push, seeds, cfg, progress=lambda _m: bar.update(1),

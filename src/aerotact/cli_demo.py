@@ -17,7 +17,7 @@ from typing import Optional
 import typer
 
 from aerotact.cli_common import _InputError, _emit, _fail, _jsonable
-from aerotact.cli_logs import LiveOpt, LivePortOpt, PaceOpt, live_kwargs
+from aerotact.cli_logs import LiveOpt, LivePortOpt, PaceOpt, live_kwargs, open_flight_log
 
 __all__ = ["demo", "experiment_texture_tour", "DEFAULT_TEXTURE_MODEL", "DEFAULT_FORCE_MODEL"]
 
@@ -35,7 +35,6 @@ class _Bars:
         from tqdm import tqdm
 
         self._close()
-        self.t0 = time.perf_counter()
         self.bar = tqdm(total=total, desc=name, unit=unit or "it", file=sys.stderr, dynamic_ncols=True,
                         mininterval=1.0)
 
@@ -141,8 +140,6 @@ def experiment_texture_tour(
 ) -> None:
     """The texture tour: one flight touching each of the six panels `--passes` times at 5 N
     for 11 s, classifying every tactile frame online with the temporal belief (paper Fig. 5)."""
-    from contextlib import nullcontext
-
     import numpy as np
 
     from aerotact.estimation.fusion import FusionConfig
@@ -166,13 +163,8 @@ def experiment_texture_tour(
         push = PushConfig(force_source=force_source, fusion=FusionConfig(ft_bias=force_source == "fused"))
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
-        from aerotact.logs import FlightLog
-
-        ctx = (FlightLog(out / "texture_tour.mcap" if out else None, **kw) if (out or live) else nullcontext(None))
         typer.echo(f"flying the texture tour ({passes} contacts per panel) ...", err=True)
-        with ctx as log:
-            if log is not None and getattr(log, "live_url", None):
-                typer.echo(f"live: open {log.live_url} in Foxglove", err=True)
+        with open_flight_log(out / "texture_tour.mcap" if out else None, kw) as log:
             summary, r = run_texture_tour(str(force_model), str(texture_model), seed=seed, push=push,
                                           passes=passes, log=log)
     except KeyboardInterrupt:

@@ -26,7 +26,7 @@ import typer
 from aerotact.cli_common import _InputError, _emit, _fail
 
 __all__ = ["replay", "LIVE_HELP", "LIVE_PORT_HELP", "PACE_HELP", "LiveOpt", "LivePortOpt", "PaceOpt",
-           "live_kwargs", "live_banner", "format_summary"]
+           "live_kwargs", "live_banner", "open_flight_log", "format_summary"]
 
 LIVE_HELP = ("Stream the flight live to Foxglove over a WebSocket on localhost "
              "(Foxglove: Open connection -> Foxglove WebSocket -> ws://localhost:PORT).")
@@ -52,6 +52,18 @@ def live_banner(log) -> str:
     """One line telling the user where to connect (empty when the log is not live)."""
     url = getattr(log, "live_url", None)
     return f"live: open {url} in Foxglove (Open connection -> Foxglove WebSocket)" if url else ""
+
+
+def open_flight_log(path: Optional[Path], live_kw: dict):
+    """The CLI's flight log: ``aerotact.logs.flight_log`` (an existing file is replaced: the
+    verbs check their ``--out`` first), announcing the live URL on stderr."""
+    from aerotact.logs import flight_log
+
+    log = flight_log(path, overwrite=True, **live_kw)
+    banner = live_banner(log)
+    if banner:
+        typer.echo(banner, err=True)
+    return log
 
 
 def _fmt(x: Optional[float], spec: str = ".2f") -> str:

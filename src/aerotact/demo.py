@@ -157,7 +157,7 @@ def _force_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress)
     def build_model(tmp: Path) -> None:
         fit.update(train_force_model(ds, "knn", tmp, str(data_path)))
 
-    model_params = {"data": _digest(cache, "force.h5"), "model": "knn", "code": _code_digest("aerotact.perception.force")}
+    model_params = {"data": cache.digest("force.h5"), "model": "knn", "code": _code_digest("aerotact.perception.force")}
     model_path, _ = cache.get_or_build("force_knn.force", model_params, build_model, validate=load_model)
     _, header = load_model(model_path)
     meta = header.get("metadata", {})
@@ -199,11 +199,6 @@ _TEXTURE_CODE = ("aerotact.datasets.texture", "aerotact.sensors.gelsight")
 _TRAIN_CODE = ("aerotact.perception.texture",)
 
 
-def _digest(cache: ArtifactCache, name: str) -> str:
-    m = json.loads((cache.root / f"{name}.manifest.json").read_text())
-    return m["files"][name]["sha256"]
-
-
 def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress) -> dict:
     from aerotact.datasets.texture import generate_dataset, load_dataset, save_dataset
     from aerotact.perception.texture import (TRAIN_PRESETS, OnnxTextureModel, TrainConfig, classification_metrics,
@@ -241,7 +236,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     import onnxruntime
     import torch
 
-    mparams = {"data": _digest(cache, "texture.h5"), "preset": profile.texture_preset, **preset,
+    mparams = {"data": cache.digest("texture.h5"), "preset": profile.texture_preset, **preset,
                "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     # The per-epoch checkpoint is named after everything the model depends on, so an interrupted
     # training resumes where it stopped (paper preset: ~9 min an epoch) and never on other data.
@@ -303,7 +298,7 @@ class _Job:
     log_path: str = ""
     live: dict = field(default_factory=dict)  # FlightLog live keywords (live, live_port, pace)
     snapshot_every: int = 0
-    extra: dict = field(default_factory=dict)
+    passes: int = 2  # tour: contacts per panel
 
 
 _WORKER: dict = {}
@@ -320,15 +315,6 @@ def _estimator(path: str):
     return _WORKER[path]
 
 
-def _open_log(job: _Job):
-    from contextlib import nullcontext
-
-    if not job.log_path and not job.live.get("live"):
-        return nullcontext(None)
-    from aerotact.logs import FlightLog
-
-    return FlightLog(job.log_path or None, **job.live)
-
 
 def _run_job(job: _Job):
     """Fly one job (in a worker process or in-line); returns (job kind, seed, result, summary)."""
@@ -336,12 +322,14 @@ def _run_job(job: _Job):
     from aerotact.sim.push import fly_push
 
     est = _estimator(job.force_model)
-    with _open_log(job) as log:
+    from aerotact.logs import flight_log
+
+    with flight_log(job.log_path or None, **job.live) as log:
         if log is not None:
             log.metadata("flight", {"kind": job.kind, "force_source": job.push.force_source, "seed": str(job.seed)})
         if job.kind == "tour":
             summary, r = run_texture_tour(job.force_model, job.texture_model, job.config, job.seed, job.push,
-                                          passes=job.extra.get("passes", 2), log=log, estimator=est,
+                                          passes=job.passes, log=log, estimator=est,
                                           snapshot_every=job.snapshot_every)
             return job.kind, job.seed, r, summary
         r = fly_push(job.push, job.config, seed=job.seed, estimator=est, log=log)
@@ -442,8 +430,7 @@ def run_demo(
     live = dict(live or {})
     w = 1 if live.get("live") else (workers or max(1, min(2, os.cpu_count() or 1)))
     jobs = [_Job("tour", 0, tour_push, cfg, force["model"], tex["onnx"],
-                 str(out / "logs" / "texture_tour.mcap"), live, prof.snapshot_every,
-                 {"passes": prof.tour_passes})]
+                 str(out / "logs" / "texture_tour.mcap"), live, prof.snapshot_every, prof.tour_passes)]
     for src in FORCE_SOURCES:
         for s in range(prof.seeds):
             jobs.append(_Job("push", s, replace(push, force_source=src), cfg, force["model"], "",

@@ -114,8 +114,6 @@ class PushMission:
         self.i_contact = 0
         # One entry per contact reached: {"t_force_start", "t_force_end", "contact_p"}.
         self.contacts: list[dict] = []
-        self.contact_p = pts[0]
-        self.hover_p = self.hover_points[0]
         self.ground_z = float(ground_z)
         self.start_p = np.asarray(start_p, dtype=float)
         self.phase = Phase.TAKEOFF
@@ -131,6 +129,16 @@ class PushMission:
             [Waypoint(tuple(lift)), Waypoint(tuple(self.hover_p), self.rpy_deg, hold_s=config.hover_s)],
             limits,
         )
+
+    @property
+    def contact_p(self) -> np.ndarray:
+        """The present (or next) contact point on the wall face [m]."""
+        return self.contact_points[self.i_contact]
+
+    @property
+    def hover_p(self) -> np.ndarray:
+        """Its stand-off point, where the approach starts [m] (CoM position)."""
+        return self.hover_points[self.i_contact]
 
     def _begin(self, phase: Phase, t: float) -> None:
         self.phase = phase
@@ -170,17 +178,15 @@ class PushMission:
     def _transit(self, t: float) -> None:
         """Back off along the normal to this contact's stand-off point, then move to the next."""
         self._end_contact(t)
+        back = self.hover_p
         self.i_contact += 1
-        nxt = self.hover_points[self.i_contact]
         self.traj = Trajectory(
             self._hold_p,
-            [Waypoint(tuple(self.hover_p), self.rpy_deg), Waypoint(tuple(nxt), self.rpy_deg, hold_s=self.config.hover_s)],
+            [Waypoint(tuple(back), self.rpy_deg), Waypoint(tuple(self.hover_p), self.rpy_deg, hold_s=self.config.hover_s)],
             self.limits,
             start_rpy_deg=self.rpy_deg,
             t_start=t,
         )
-        self.contact_p = self.contact_points[self.i_contact]
-        self.hover_p = nxt
         self._hold_p = None
         self._lost_since = math.nan
         self._begin(Phase.TRANSIT, t)

@@ -33,7 +33,7 @@ import numpy as np
 
 from aerotact.config import Config
 from aerotact.control.mission import MissionConfig
-from aerotact.sim.push import PushConfig, PushResult, fly_push
+from aerotact.sim.push import PushConfig, PushResult, fly_push, load_texture_recognizer
 from aerotact.types import TEXTURE_CLASSES
 
 __all__ = ["PAPER_TEXTURE", "TOUR_MISSION", "tour_contacts", "run_texture_tour", "tour_metrics", "plot_tour"]
@@ -91,6 +91,20 @@ def _runs(mask: np.ndarray, t: np.ndarray, gap_s: float) -> list[tuple[int, int]
     return [(int(a), int(b)) for a, b in out]
 
 
+def _truth_labels(frames: dict, classes: Sequence[str], truth_classes: Sequence[str] = TEXTURE_CLASSES
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame, the texture under the pad as an index into the model's ``classes`` (mapped by
+    name from the simulator's ``truth_classes``), and the same with ``none`` where the pad does
+    not touch."""
+    truth_sim = np.asarray(frames["truth_texture"], int)
+    missing = sorted({truth_classes[i] for i in set(truth_sim.tolist()) if i >= 0} - set(classes))
+    if missing:
+        raise ValueError(f"the wall has textures {missing} that the model's classes {list(classes)} do not include")
+    remap = np.array([list(classes).index(c) if c in classes else -1 for c in truth_classes])
+    truth = np.where(truth_sim >= 0, remap[np.maximum(truth_sim, 0)], -1)
+    return truth, np.where(np.asarray(frames["truth_contact"], bool), truth, list(classes).index("none"))
+
+
 def tour_metrics(frames: dict, classes: Sequence[str] = TEXTURE_CLASSES, min_contact_s: float = 1.0,
                  gap_s: float = 0.2, truth_classes: Sequence[str] = TEXTURE_CLASSES) -> dict:
     """Score a flight's per-frame record (``PushResult.frames`` with a texture model).
@@ -107,16 +121,9 @@ def tour_metrics(frames: dict, classes: Sequence[str] = TEXTURE_CLASSES, min_con
     if "label" not in frames:
         raise ValueError("the flight ran without a texture model: no labels to score")
     t = np.asarray(frames["t"], float)
-    truth_sim = np.asarray(frames["truth_texture"], int)
-    missing = sorted({truth_classes[i] for i in set(truth_sim.tolist()) if i >= 0} - set(classes))
-    if missing:
-        raise ValueError(f"the wall has textures {missing} that the model's classes {list(classes)} do not include")
-    remap = np.array([list(classes).index(c) if c in classes else -1 for c in truth_classes])
-    truth = np.where(truth_sim >= 0, remap[np.maximum(truth_sim, 0)], -1)
+    truth, truth_all = _truth_labels(frames, classes, truth_classes)
     touching = np.asarray(frames["truth_contact"], bool)
     label = np.asarray(frames["label"], int)
-    none_id = list(classes).index("none")
-    truth_all = np.where(touching, truth, none_id)
     n = len(classes)
     cm = np.zeros((n, n), np.int64)
     np.add.at(cm, (truth_all, label), 1)
@@ -191,11 +198,10 @@ def run_texture_tour(
     pts, tex = tour_contacts(cfg, passes)
     base = push or PushConfig()
     mission = TOUR_MISSION if base.mission == MissionConfig() else base.mission
-    recognizer, tex_path = (None, texture_model) if isinstance(texture_model, (str, Path)) else (texture_model, "")
-    p = replace(base, force_model=force_model, contacts_uv_m=pts, texture_model=tex_path, mission=mission)
+    recognizer = load_texture_recognizer(texture_model) if isinstance(texture_model, (str, Path)) else texture_model
+    p = replace(base, force_model=force_model, contacts_uv_m=pts, mission=mission)
     r = fly_push(p, cfg, seed=seed, estimator=estimator, texture=recognizer, log=log, snapshot_every=snapshot_every)
-    classes = tuple(recognizer.classes) if recognizer is not None else _model_classes(tex_path)
-    summary = tour_metrics(r.frames, classes)
+    summary = tour_metrics(r.frames, tuple(recognizer.classes))
     planned = len(pts)
     if summary["contacts"] and len(summary["contacts"]) < planned:
         # an aborted tour: the contacts it never made count as wrong
@@ -211,12 +217,6 @@ def run_texture_tour(
     return summary, r
 
 
-def _model_classes(path) -> tuple[str, ...]:
-    from aerotact.perception.texture import load_model
-
-    return tuple(load_model(path, num_threads=1).classes)
-
-
 def plot_tour(result: PushResult, summary: dict, path: str | Path) -> Path:
     """Timeline of the tour: true texture and belief label per frame, the belief of the true
     texture, and the true push force; contacts shaded."""
@@ -227,9 +227,8 @@ def plot_tour(result: PushResult, summary: dict, path: str | Path) -> Path:
 
     f = result.frames
     classes = summary["classes"]
-    none_id = classes.index("none")
     t = f["t"]
-    truth = np.where(f["truth_contact"], f["truth_texture"], none_id)
+    _, truth = _truth_labels(f, classes)
     fig, axes = plt.subplots(3, 1, figsize=(12, 7), sharex=True, constrained_layout=True,
                              gridspec_kw={"height_ratios": [2, 1, 1]})
     for ax in axes:

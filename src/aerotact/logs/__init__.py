@@ -22,6 +22,20 @@ from aerotact.logs.replay import plot_replay, summarize
 from aerotact.logs.writer import FlightLog, ForceValue, StaticFrames
 
 __all__ = [
-    "FlightLog", "StaticFrames", "ForceValue", "read_log", "FlightLogData", "PoseSeries", "ForceSeries",
+    "FlightLog", "StaticFrames", "ForceValue", "flight_log", "read_log", "FlightLogData", "PoseSeries", "ForceSeries",
     "ModeSeries", "TextureSeries", "ImageSeries", "TopicInfo", "LogFormatError", "summarize", "plot_replay",
 ]
+
+
+def flight_log(path=None, overwrite: bool = False, **live):
+    """A ``FlightLog`` writing ``path`` (its folder created) and/or serving the live view
+    (``live=True`` in ``live``), or a null context yielding None when neither is asked for:
+    the flight loops take ``log=None`` as "no log"."""
+    from contextlib import nullcontext
+    from pathlib import Path
+
+    if path is None and not live.get("live"):
+        return nullcontext(None)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+    return FlightLog(path, overwrite=overwrite, **live)

@@ -46,7 +46,7 @@ from aerotact.vehicle.motor import MotorModel
 from aerotact.vehicle.params import VehicleModel
 from aerotact.world.world import World
 
-__all__ = ["PushConfig", "PushResult", "fly_push", "FORCE_SOURCES", "push_metrics"]
+__all__ = ["PushConfig", "PushResult", "fly_push", "load_texture_recognizer", "FORCE_SOURCES", "push_metrics"]
 
 FORCE_SOURCES = ("ft", "tactile", "fused")
 
@@ -185,9 +185,13 @@ def _texture_recognizer(push: PushConfig, texture):
     if texture is not None:
         texture.reset()
         return texture
-    if not push.texture_model:
-        return None
-    p = Path(push.texture_model)
+    return load_texture_recognizer(push.texture_model) if push.texture_model else None
+
+
+def load_texture_recognizer(path: str | Path):
+    """The texture model at ``path`` (``.onnx`` or ``.pt``) with the temporal belief, on one
+    thread (the flight loop is single-threaded); a missing file names the commands that make one."""
+    p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(
             f"texture model {str(p)!r} not found; make one with `aerotact dataset texture --per-class 200 "
@@ -440,6 +444,7 @@ class _FrameLog:
 
     def add(self, frame, F_S: np.ndarray, tex, fld) -> None:
         r, tr = self.rows, frame.truth
+        push_n = -float(tr.force_S[2]) if tr is not None else math.nan  # pressing: force_S z < 0
         if self.every and len(r["t"]) % self.every == 0:
             import cv2
 
@@ -447,13 +452,13 @@ class _FrameLog:
             self.snapshots.append({
                 "t": frame.t_capture, "jpeg": jpg.tobytes(), "reference_px": fld.reference_px.copy(),
                 "position_px": fld.position_px.copy(), "texture": tr.texture if tr is not None else "",
-                "push_n": -float(tr.force_S[2]) if tr is not None else math.nan,
+                "push_n": push_n,
                 "label": tex.texture if tex is not None else "", "force_S": F_S.copy(),
             })
         r["t"].append(frame.t_capture)
         r["truth_texture"].append(tr.texture_id if tr is not None else -1)
         r["truth_contact"].append(bool(tr.in_contact) if tr is not None else False)
-        r["truth_push_n"].append(-float(tr.force_S[2]) if tr is not None else math.nan)
+        r["truth_push_n"].append(push_n)
         r["force_S"].append(F_S)
         if tex is not None:
             r["probs"].append(tex.probs)
