@@ -147,5 +147,9 @@ def test_fly_push_and_experiment_errors(tmp_path):
     assert r.exit_code == 2 and "--force-ref" in r.output
     r = runner.invoke(app, ["experiment", "force-tracking", "--seeds", "0"])
     assert r.exit_code == 2 and "--seeds" in r.output
+    r = runner.invoke(app, ["fly", "push", "--tactile-noise", "bogus"])
+    assert r.exit_code == 2 and "calibration, estimator, jitter" in r.output and "'bogus'" in r.output
+    r = runner.invoke(app, ["experiment", "force-tracking", "--bias-state", "all"])
+    assert r.exit_code == 2 and "none, ft, tactile, both" in r.output
     d = _json(runner.invoke(app, ["scenarios", "--json"]))
     assert "push" in d["scenarios"]

@@ -99,18 +99,22 @@ def scenarios(
 
 
 DEFAULT_FORCE_MODEL = Path("runs/cache/quick/force_knn.force")  # what `make demo` builds
+BIAS_STATES = ("none", "ft", "tactile", "both")
+TACTILE_NOISE = ("calibration", "estimator", "jitter")  # = estimation.fusion.TACTILE_NOISE
 _PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_undershoot_n", "pos_rmse_mm",
               "pos_std_mm", "contact_time_s", "aborted", "real_time_factor")
 
 
 def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config,
-                 bias_state="none", adaptive_tactile=False):
+                 bias_state="both", tactile_noise="jitter"):
     from aerotact.control.force import ForceControlConfig
     from aerotact.estimation.fusion import FusionConfig
     from aerotact.sim.push import PushConfig
 
-    if bias_state not in ("none", "tactile", "ft"):
-        raise _InputError(f"--bias-state must be none, tactile or ft, got {bias_state!r}")
+    if tactile_noise not in TACTILE_NOISE:
+        raise _InputError(f"--tactile-noise must be one of {', '.join(TACTILE_NOISE)}, got {tactile_noise!r}")
+    if bias_state not in BIAS_STATES:
+        raise _InputError(f"--bias-state must be one of {', '.join(BIAS_STATES)}, got {bias_state!r}")
 
     if not (math.isfinite(force_ref) and force_ref > 0):
         raise _InputError(f"--force-ref must be a positive force in N, got {force_ref}")
@@ -130,8 +134,7 @@ def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_
         force=ForceControlConfig(F_ref_n=force_ref, u_max_n=max(20.0, 3 * force_ref)),
         wind_mps=wind_mps,
         tactile_bias_n=tactile_bias_n,
-        fusion=FusionConfig(tactile_bias=bias_state == "tactile", ft_bias=bias_state == "ft",
-                            adaptive_tactile=adaptive_tactile),
+        fusion=FusionConfig(**FusionConfig.bias_flags(bias_state), tactile_noise=tactile_noise),
     )
     return push, cfg
 
@@ -150,8 +153,8 @@ def fly(
     wind_mps: float = typer.Option(0.0, "--wind-mps", help="push: mean gusting lateral wind [m/s]."),
     tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="push: extra push the tactile estimate reads [N]."),
     force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="push: tactile force model file."),
-    bias_state: str = typer.Option("none", "--bias-state", help="push, fused: also estimate a bias of: none | tactile | ft"),
-    adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="push, fused: tactile noise from the estimator's own spread."),
+    bias_state: str = typer.Option("both", "--bias-state", help="push, fused: bias states: both (F/T drift and tactile offset) | ft | tactile | none (the paper's filter)"),
+    tactile_noise: str = typer.Option("jitter", "--tactile-noise", help="push, fused: tactile noise: calibration (test RMSE) | estimator (per-frame spread) | jitter (measured in the contact)"),
     config: Optional[Path] = ConfigOpt,
     live: bool = cli_logs.LiveOpt,
     live_port: int = cli_logs.LivePortOpt,
@@ -166,7 +169,7 @@ def fly(
     """
     if scenario == "push":
         _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps,
-                      tactile_bias_n, force_model, config, as_json, bias_state, adaptive_tactile,
+                      tactile_bias_n, force_model, config, as_json, bias_state, tactile_noise,
                       (live, live_port, pace))
         return
     if scenario == "texture_tour":
@@ -597,7 +600,7 @@ def track(
 
 
 def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
-                  force_model, config, as_json, bias_state="none", adaptive_tactile=False,
+                  force_model, config, as_json, bias_state="both", tactile_noise="jitter",
                   live=(False, 8765, None)) -> None:
     import numpy as np
 
@@ -607,7 +610,7 @@ def _fly_push_cli(seed, duration, out, force_source, force_ref, wall_tilt_deg, w
 
     try:
         push, cfg = _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n,
-                                 force_model, config, bias_state, adaptive_tactile)
+                                 force_model, config, bias_state, tactile_noise)
         kw = cli_logs.live_kwargs(*live)
         if out is not None and out.exists() and not out.is_dir():
             raise _InputError(f"--out {str(out)!r} exists and is not a folder")
@@ -650,8 +653,8 @@ def experiment_force_tracking(
     wind_mps: float = typer.Option(0.0, "--wind-mps", help="Mean gusting lateral wind [m/s]."),
     tactile_bias_n: float = typer.Option(0.0, "--tactile-bias-n", help="Extra push the tactile estimate reads [N]."),
     force_model: Path = typer.Option(DEFAULT_FORCE_MODEL, "--force-model", help="Tactile force model file."),
-    bias_state: str = typer.Option("none", "--bias-state", help="Fused filter also estimates a bias of: none | tactile | ft"),
-    adaptive_tactile: bool = typer.Option(False, "--adaptive-tactile", help="Fused filter: tactile noise from the estimator's spread."),
+    bias_state: str = typer.Option("both", "--bias-state", help="Fused filter's bias states: both (F/T drift and tactile offset) | ft | tactile | none (the paper's filter)"),
+    tactile_noise: str = typer.Option("jitter", "--tactile-noise", help="Fused filter's tactile noise: calibration (test RMSE) | estimator (per-frame spread) | jitter (measured in the contact)"),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for table.md, force_traces.png, results.json, logs/*.mcap."),
     config: Optional[Path] = ConfigOpt,
     live: bool = cli_logs.LiveOpt,
@@ -667,7 +670,7 @@ def experiment_force_tracking(
         if seeds < 1:
             raise _InputError(f"--seeds must be >= 1, got {seeds}")
         push, cfg = _push_config("fused", force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config,
-                                 bias_state, adaptive_tactile)
+                                 bias_state, tactile_noise)
         from tqdm import tqdm
 
         kw = cli_logs.live_kwargs(live, live_port, pace)

@@ -160,7 +160,7 @@ def experiment_texture_tour(
         if out is not None:
             _check_out(out, force)
         kw = live_kwargs(live, live_port, pace)
-        push = PushConfig(force_source=force_source, fusion=FusionConfig(ft_bias=force_source == "fused"))
+        push = PushConfig(force_source=force_source, fusion=FusionConfig())
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
         typer.echo(f"flying the texture tour ({passes} contacts per panel) ...", err=True)

@@ -421,10 +421,10 @@ def run_demo(
     timing.update(tex.pop("timing"))
 
     cfg = Config()
-    # The fused filter carries the F/T bias state (docs/force_control.md: it is what lets the
-    # fusion beat both single sources).
+    # The fused filter is ours (FusionConfig's defaults: both bias states, the tactile noise
+    # measured in the contact; docs/force_control.md has the ablation against the paper's).
     push = PushConfig(force_model=force["model"], force=ForceControlConfig(F_ref_n=5.0),
-                      fusion=FusionConfig(ft_bias=True), mission=MissionConfig(force_time_s=prof.push_force_time_s))
+                      fusion=FusionConfig(), mission=MissionConfig(force_time_s=prof.push_force_time_s))
     tour_push = replace(push, force_source="fused",
                         mission=replace(TOUR_MISSION, force_time_s=prof.tour_force_time_s))
     live = dict(live or {})

@@ -283,8 +283,10 @@ def write_report(out: str | Path, metrics: dict, kept: list, tour, force_dataset
         ("table", ["metric"] + [f"{names[s]} (ours)" for s in srcs] + [f"{names[s]} (paper)" for s in ("ft", "tactile", "fused")], rows),
         ("p", f"Ours: mean ± std over {ft['seeds']} seeds per source, each a full flight (take-off, approach, "
               f"{push.mission.force_time_s:g} s of force control at {F_ref:g} N, retreat, landing); forces against "
-              "simulated ground truth, positions in the wall plane during force control. The fused filter carries an "
-              "F/T bias state. Paper: real flights, forces against the sensors' own readings. Our position errors are "
+              "simulated ground truth, positions in the wall plane during force control. The F/T is re-tared on the "
+              "free flight before the touch; the fused filter carries bias states for the F/T drift and the tactile "
+              "offset and measures the tactile noise in the contact. Paper: real flights, forces against the sensors' "
+              "own readings. Our position errors are "
               "sub-millimetre because the simulated vehicle has no aerodynamic disturbance or model error unless a "
               "condition adds one (docs/force_control.md has wind, tilt, force-reference and bias runs)."),
     ]

@@ -32,7 +32,7 @@ def test_kf_joseph_update_keeps_covariance_symmetric_psd():
 
 
 def test_fusion_of_two_sensors_is_inverse_variance_weighting():
-    cfg = FusionConfig(q_force_n_sqrt_s=0.0, sigma_ft_n=0.5, sigma_tac_n=(1.0, 1.0, 1.0))
+    cfg = FusionConfig.paper(q_force_n_sqrt_s=0.0, sigma_ft_n=0.5, sigma_tac_n=(1.0, 1.0, 1.0))
     f = ContactForceFilter(cfg)
     f.kf.P = 1e9 * np.eye(3)  # diffuse prior
     f.update_ft(0.0, np.array([1.0, 2.0, -5.0]))
@@ -78,7 +78,7 @@ def test_nonfinite_measurements_are_skipped_and_counted():
 
 def test_tactile_bias_state_recovers_a_constant_bias():
     rng = np.random.default_rng(3)
-    f = ContactForceFilter(FusionConfig(tactile_bias=True))
+    f = ContactForceFilter(FusionConfig.paper(tactile_bias=True))
     truth = np.array([0.3, -0.2, -5.0])
     bias = np.array([0.0, 0.0, 1.0])
     est = []
@@ -89,14 +89,15 @@ def test_tactile_bias_state_recovers_a_constant_bias():
             f.update_tactile(t, t, truth + bias + rng.normal(0, [0.7, 0.7, 2.1]))
         if k > 2700:
             est.append(f.estimate())
-    np.testing.assert_allclose(f.bias, bias, atol=0.35)
+    np.testing.assert_allclose(f.bias_tac, bias, atol=0.35)
+    assert f.has_tac_bias and not f.has_ft_bias
     # the (fast) force estimate is unbiased: its mean over the last second
     np.testing.assert_allclose(np.mean(est, axis=0), truth, atol=0.1)
 
 
 def test_ft_bias_state_recovers_a_drifting_ft_offset():
     rng = np.random.default_rng(4)
-    f = ContactForceFilter(FusionConfig(ft_bias=True, q_bias_n_sqrt_s=0.05))
+    f = ContactForceFilter(FusionConfig.paper(ft_bias=True, q_ft_bias_n_sqrt_s=0.05))
     truth = np.array([0.0, 0.0, -5.0])
     b_ft = np.array([0.0, 0.0, 0.8])
     for k in range(1, 6001):
@@ -104,10 +105,99 @@ def test_ft_bias_state_recovers_a_drifting_ft_offset():
         f.update_ft(t, truth + b_ft + rng.normal(0, 0.6, 3))
         if k % 10 == 0:
             f.update_tactile(t, t, truth + rng.normal(0, 0.5, 3))
-    np.testing.assert_allclose(f.bias, b_ft, atol=0.3)
-    assert f.bias_of == "ft"
+    np.testing.assert_allclose(f.bias_ft, b_ft, atol=0.3)
+    assert f.has_ft_bias and not f.has_tac_bias
 
 
-def test_both_bias_states_refused():
-    with pytest.raises(ValueError, match="not observable"):
-        ContactForceFilter(FusionConfig(tactile_bias=True, ft_bias=True))
+def _contact_with_both_biases(seed: int, t_end: float = 12.0):
+    """A 5 N push; the F/T tared at the touch then drifting (the filter's model: a random walk
+    of 0.05 N/sqrt(s) per axis), the tactile reading a steady 1 N more push (its offset in
+    this contact) with 0.07 N frame noise."""
+    rng = np.random.default_rng(seed)
+    f = ContactForceFilter(FusionConfig())
+    truth = np.array([0.2, -0.1, -5.0])
+    off = np.array([0.0, 0.0, -1.0])  # reads 1 N more push (F_c,z < 0 pushes)
+    f.start_contact(0.0, ft_bias_std_n=0.05)
+    est, drift = [], np.zeros(3)
+    for k in range(1, int(t_end * 300) + 1):
+        t = k / 300
+        drift = drift + 0.05 * np.sqrt(1 / 300) * rng.normal(size=3)
+        f.update_ft(t, truth + drift + rng.normal(0, 0.6, 3))
+        if k % 10 == 0:
+            f.update_tactile(t - 1 / 30, t, truth + off + rng.normal(0, 0.07, 3), in_contact=True)
+        if t > t_end - 1:
+            est.append(f.estimate())
+    return f, truth, off, drift, np.mean(est, axis=0)
+
+
+def test_both_bias_states_tell_the_tactile_offset_from_the_ft_drift():
+    errs, drifts = [], []
+    for seed in range(5):
+        f, truth, off, drift, est = _contact_with_both_biases(seed)
+        # the offset is read off the fresh F/T at the touch, the later drift off the tactile
+        np.testing.assert_allclose(f.bias_tac, off, atol=0.2)
+        np.testing.assert_allclose(f.bias_ft, drift, atol=0.2)
+        errs.append(np.linalg.norm(est - truth))
+        drifts.append(np.linalg.norm(drift))
+    # better than either sensor alone: the tactile is 1 N off, the F/T off by its drift
+    assert np.sqrt(np.mean(np.square(errs))) < 0.6 * np.sqrt(np.mean(np.square(drifts)))
+
+
+def test_only_one_bias_state_takes_the_whole_difference():
+    rng = np.random.default_rng(6)
+    f = ContactForceFilter(FusionConfig(tactile_bias=False))
+    truth, off = np.array([0.0, 0.0, -5.0]), np.array([0.0, 0.0, -1.0])
+    f.start_contact(0.0, ft_bias_std_n=0.05)
+    for k in range(1, 3001):
+        t = k / 300
+        f.update_ft(t, truth + rng.normal(0, 0.6, 3))
+        if k % 10 == 0:
+            f.update_tactile(t, t, truth + off + rng.normal(0, 0.07, 3))
+    # the F/T bias state explains the tactile offset as F/T drift: the estimate follows the tactile
+    assert f.bias_ft[2] == pytest.approx(1.0, abs=0.15)
+    assert f.estimate()[2] == pytest.approx(-6.0, abs=0.2)
+
+
+def test_out_of_contact_tactile_frames_carry_no_offset():
+    f = ContactForceFilter(FusionConfig())
+    P_before = f.kf.P[f._i_tac, f._i_tac].copy()
+    f.update_tactile(0.0, 0.0, np.zeros(3), in_contact=False)
+    np.testing.assert_allclose(f.kf.P[f._i_tac, f._i_tac], P_before)  # b_tac untouched
+    np.testing.assert_allclose(f.bias_tac, 0.0)
+
+
+def test_start_contact_restarts_the_bias_priors():
+    f, *_ = _contact_with_both_biases(7, t_end=3.0)
+    assert np.abs(f.bias_tac).max() > 0.5
+    f.start_contact(f.t, ft_bias_std_n=np.array([0.01, 0.02, 0.03]))
+    np.testing.assert_allclose(f.bias_tac, 0.0)
+    np.testing.assert_allclose(f.bias_ft, 0.0)
+    np.testing.assert_allclose(np.diag(f.kf.P)[f._i_ft], [1e-4, 4e-4, 9e-4])
+    np.testing.assert_allclose(np.diag(f.kf.P)[f._i_tac], FusionConfig().sigma_tac_bias0_n**2)
+    assert np.allclose(f.kf.P[:3, 3:], 0.0) and f.contacts == 2
+    with pytest.raises(ValueError, match="bias prior std"):
+        f.start_contact(f.t, ft_bias_std_n=np.nan)
+
+
+def test_jitter_noise_measures_the_white_part_of_the_tactile_stream():
+    rng = np.random.default_rng(8)
+    f = ContactForceFilter(FusionConfig())
+    R = None
+    for k in range(60):
+        # a steady offset plus 0.1 N white noise: the offset does not count
+        z = np.array([0.0, 0.0, -6.0]) + rng.normal(0, 0.1, 3)
+        R = f._jitter_R(z)
+    np.testing.assert_allclose(np.sqrt(np.diag(R)), 0.1, rtol=0.35)
+    # before 10 differences: the configured calibration noise
+    g = ContactForceFilter(FusionConfig())
+    np.testing.assert_allclose(g._jitter_R(np.zeros(3)), np.diag(np.square(FusionConfig().sigma_tac_n)))
+
+
+def test_fusion_config_names_what_is_wrong():
+    with pytest.raises(ValueError, match="tactile_noise='kalman'"):
+        FusionConfig(tactile_noise="kalman")
+    with pytest.raises(ValueError, match="q_force_n_sqrt_s=-1"):
+        FusionConfig(q_force_n_sqrt_s=-1.0)
+    with pytest.raises(ValueError, match="bias states 'all'"):
+        FusionConfig.bias_flags("all")
+    assert FusionConfig().bias_states == "both" and FusionConfig.paper().bias_states == "none"

@@ -22,7 +22,8 @@ def knn():
 
 
 def test_push_flight_holds_the_reference_force(knn):
-    push = PushConfig(force_source="fused", mission=MissionConfig(force_time_s=3.0, hover_s=0.5))
+    # with a worn tactile sensor: it reads 1 N more push while in contact
+    push = PushConfig(force_source="fused", mission=MissionConfig(force_time_s=3.0, hover_s=0.5), tactile_bias_n=1.0)
     r = fly_push(push, seed=5, estimator=knn)
     m = r.metrics
     assert not m["aborted"], m["abort_reason"]
@@ -36,6 +37,16 @@ def test_push_flight_holds_the_reference_force(knn):
     # the controller never used ground truth: its measurement differs from it
     assert np.std(d["push_used"][w] - d["push_true"][w]) > 0.05
     assert r.mission["fusion_updates"]["tactile"] > 50
+    # the F/T was re-tared once, at the touch; the filter's tactile offset state holds what
+    # the tactile stream is really off by in this contact (this small kNN's error plus the 1 N)
+    assert r.mission["ft_tares"] == 1 and r.mission["fusion_bias_states"] == "both"
+    tac_off = np.nanmean(d["push_tac"][w] - d["push_true"][w])
+    assert abs(tac_off) > 0.5 and np.mean(d["tac_bias"][w]) == pytest.approx(tac_off, abs=0.3)
+    # the offset is the sensor's in contact only: free-flight frames read no push
+    fr = r.frames
+    free = ~fr["truth_contact"] & np.isfinite(fr["force_S"][:, 2])
+    at_rest = knn.predict(np.zeros((1, 78))).force[0, 2]  # the estimate of an undeformed gel
+    assert free.sum() > 50 and np.median(fr["force_S"][free, 2]) == pytest.approx(at_rest, abs=0.3)
 
 
 def test_unreachable_wall_is_refused_before_flight(knn):

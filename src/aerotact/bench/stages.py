@@ -187,7 +187,7 @@ def bench_kf(fx: Fixtures, ctx: BenchContext) -> None:
                 kf.update(zs[i % 64, :3], H, R)
 
             ctx.stage(f"kf_predict_update_n{n}", time_call(step, ctx.repeat))
-        for name, cfg in (("fusion", FusionConfig()), ("fusion_bias", FusionConfig(tactile_bias=True))):
+        for name, cfg in (("fusion", FusionConfig.paper()), ("fusion_bias", FusionConfig())):
             f = ContactForceFilter(cfg)
             ft_s, tac_s = [], []
             dt = 1.0 / 300.0

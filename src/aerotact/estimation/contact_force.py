@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from collections import deque
+
 from aerotact.sensors.gelsight.camera import R_E_S
 from aerotact.so3 import cross
 from aerotact.types import BaseWrench, ImuSample
 
-__all__ = ["FtCompensator", "tactile_to_E"]
+__all__ = ["FtCompensator", "FtTare", "tactile_to_E"]
 
 
 class FtCompensator:
@@ -56,3 +58,74 @@ class FtCompensator:
 def tactile_to_E(force_S: np.ndarray) -> np.ndarray:
     """Tactile force (sensor frame S) in the end-effector frame E."""
     return R_E_S @ np.asarray(force_S, dtype=float)
+
+
+class FtTare:
+    """Re-zero the compensated F/T force against the free flight just before each contact.
+
+    The sensor is tared before take-off, but its bias drifts (``sensors/ft.py``); what a
+    practitioner does before touching anything is tare it again. Here the contact force is
+    zero whenever the tactile sensor sees no contact, so the compensated F/T reading of
+    those moments is its bias. ``update`` keeps the readings of the last ``window_s`` of
+    free flight, leaving out the ``guard_s`` before each contact (the contact detector
+    reacts a frame or two after the touch) and after it (the gel lets go slowly). At the
+    contact event ``freeze`` takes their mean as the new zero (``value``) and reports its
+    uncertainty: the standard error of the mean plus the drift since the samples' centre
+    (a light touch that lasts before the contact event leaves older free flight, and a
+    larger uncertainty).
+
+    Parameters
+    ----------
+    window_s : float
+        Free flight averaged [s].
+    guard_s : float
+        Left out around contacts [s].
+    drift_n_sqrt_s : float
+        The sensor's bias random walk [N / sqrt(s)] (for the uncertainty).
+    """
+
+    def __init__(self, window_s: float = 1.0, guard_s: float = 0.3, drift_n_sqrt_s: float = 0.05):
+        if not (window_s > 0 and guard_s >= 0 and drift_n_sqrt_s >= 0):
+            raise ValueError(f"window_s={window_s} must be > 0, guard_s={guard_s} and "
+                             f"drift_n_sqrt_s={drift_n_sqrt_s} >= 0")
+        self.window_s, self.guard_s, self.drift = float(window_s), float(guard_s), float(drift_n_sqrt_s)
+        self._buf: deque[tuple[float, np.ndarray]] = deque()
+        self._t_contact = -np.inf
+        self.value = np.zeros(3)
+        self.std = np.zeros(3)
+        self.t_value = 0.0
+        self.tares = 0
+
+    def update(self, t: float, force_E: np.ndarray, touching: bool) -> None:
+        """One compensated F/T reading in E [N] at ``t`` [s] and whether the gel is touched
+        then (``MarkerContactDetector.touching``)."""
+        if touching:
+            self._t_contact = t
+            while self._buf and self._buf[-1][0] > t - self.guard_s:
+                self._buf.pop()
+        elif t - self._t_contact > self.guard_s and np.isfinite(force_E).all():
+            self._buf.append((t, np.array(force_E, dtype=float)))
+        # the last window_s of free flight, however long ago (up to guard_s of it is dropped
+        # again if a touch follows)
+        if self._buf:
+            newest = self._buf[-1][0]
+            while self._buf[0][0] < newest - self.guard_s - self.window_s:
+                self._buf.popleft()
+
+    def freeze(self, t: float) -> bool:
+        """Take the buffered free flight as the new zero at ``t``. Returns False (and keeps
+        the old zero, its uncertainty grown by the drift since) when fewer than 10 readings
+        are left, as when a contact follows another within ``guard_s + window_s``."""
+        samples = [f for ts, f in self._buf if ts <= t - self.guard_s]
+        if len(samples) < 10:
+            self.std = np.sqrt(self.std**2 + self.drift**2 * max(t - self.t_value, 0.0))
+            self.t_value = t
+            return False
+        F = np.asarray(samples)
+        t_mid = float(np.mean([ts for ts, _ in self._buf if ts <= t - self.guard_s]))
+        self.value = F.mean(axis=0)
+        sem2 = F.var(axis=0, ddof=1) / len(F)
+        self.std = np.sqrt(sem2 + self.drift**2 * max(t - t_mid, 0.0))
+        self.t_value = t
+        self.tares += 1
+        return True

@@ -1,72 +1,145 @@
 """The paper's contact-force fusion (Sec. III-C): a Kalman filter on the contact force.
 
-State ``F_c`` (3) [N], the force the surface exerts on the tip, frame E; optionally one
-sensor's bias ``b`` (3) [N]: the tactile bias (sensor wear, ageing, the rig-to-flight
-mounting difference) or the F/T bias (thermal drift). Both at once are not observable
-(only their difference is), so the filter refuses that.
+State ``F_c`` (3) [N], the force the surface exerts on the tip, frame E; optionally (beyond
+the paper) the bias of each sensor since the contact began: ``b_ft`` (3), the F/T's thermal
+drift since its last tare, and ``b_tac`` (3), the tactile estimator's offset in this contact
+(sensor wear and ageing, the rig-to-flight mounting difference, a contact unlike the
+calibration's).
 
-    process:      F_c' = 0 (+ white noise q_F),      b' = 0 (+ white noise q_b)
-    measurements: F_ft  = F_c [+ b_ft] + n_ft        (F/T, compensated, controller rate)
-                  F_tac = F_c [+ b_tac] + n_tac      (tactile, 30 Hz, one frame late)
+    process:      F_c' = 0 (+ white noise q_F),   b_ft' = 0 (+ q_ft),   b_tac' = 0 (+ q_tac)
+    measurements: F_ft  = F_c [+ b_ft]  + n_ft       (F/T, tared, compensated, controller rate)
+                  F_tac = F_c [+ b_tac] + n_tac      (tactile, 30 Hz, one frame late; the
+                                                      offset only while in contact)
+
+Two biased sensors alone make only the difference of their biases observable. What
+separates them here is what is known of each when a contact begins (``start_contact``): the
+F/T was tared against the free flight just before (``estimation.contact_force.FtTare``), so
+its bias starts near zero with the tare's uncertainty and then random-walks at the sensor's
+known rate; the tactile offset of a new contact is unknown (prior ``sigma_tac_bias0_n``) but
+steady (a much slower walk). In the first second of a contact the filter reads the tactile
+offset off the fresh F/T; from then on the tactile stream, drift-free, tells the F/T's
+drift. With only one of the two states the filter takes the whole difference for that
+sensor's bias.
 
 Asynchronous updates at each sensor's rate. The tactile measurement describes the contact at
 its capture time, about one frame (33 ms) before it arrives: the filter keeps the F/T
 measurements of the last half second and, when a tactile frame arrives, goes back to the
 state at its capture time, fuses it there, and re-applies the F/T measurements that came
 after (buffer and re-apply, exact for a linear filter). A missing or non-finite measurement
-skips its update and is counted. With ``adaptive_tactile`` the tactile noise of each update
-is the estimator's own uncertainty (e.g. the kNN neighbour spread) instead of a constant.
+skips its update and is counted.
+
+The tactile noise ``R_tac`` (``tactile_noise``): ``calibration``, the estimator's test RMSE
+on the rig (the paper's choice; it also holds the spread of offsets from press to press,
+which the ``b_tac`` state now models); ``estimator``, each frame's own uncertainty (the kNN
+neighbour spread, the MLP ensemble spread); or ``jitter``, the white part measured on the
+stream itself in this contact: half the mean square of frame-to-frame differences over the
+last ``jitter_frames`` frames (a difference-based variance estimator: a slow offset cancels
+in the differences, only the frame noise and the true force's own change stay).
 """
 
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from aerotact.estimation.kalman import KalmanFilter
 
-__all__ = ["FusionConfig", "ContactForceFilter"]
+__all__ = ["FusionConfig", "ContactForceFilter", "TACTILE_NOISE"]
+
+TACTILE_NOISE = ("calibration", "estimator", "jitter")
 
 
 @dataclass(frozen=True)
 class FusionConfig:
-    """Noise model of the fusion filter.
+    """Noise model of the fusion filter. The defaults are our filter (both bias states, the
+    tactile noise measured in the contact); ``FusionConfig.paper()`` is the paper's.
 
     Attributes
     ----------
     q_force_n_sqrt_s : float
-        Process noise of the contact force (how fast it may change) [N / sqrt(s)].
+        Process noise of the contact force (how fast it may change) [N / sqrt(s)]. With the
+        F/T alone the filter's time constant is ``sigma_ft sqrt(dt) / q`` (12 ms at 3 N/sqrt(s)):
+        quick enough for the touch, slow enough to smooth the rotor vibration; at 20 it passed
+        the vibration through (docs/force_control.md, the filter ablation).
     sigma_ft_n : float
         F/T measurement noise std per axis after compensation (white noise and vibration) [N].
     sigma_tac_n : tuple of 3 float
         Tactile measurement noise std per axis of E [N] (the estimator's test RMSE).
-    tactile_bias : bool
-        Estimate a tactile bias.
     ft_bias : bool
-        Estimate an F/T bias instead (exclusive with ``tactile_bias``).
-    q_bias_n_sqrt_s : float
-        Bias random walk [N / sqrt(s)].
-    sigma_bias0_n : float
-        Prior std of the bias [N].
-    adaptive_tactile : bool
-        Use the per-frame tactile uncertainty as its noise (never below ``sigma_tac_floor_n``).
+        Estimate the F/T bias since its tare (``b_ft``).
+    q_ft_bias_n_sqrt_s : float
+        Its random walk [N / sqrt(s)] (the sensor's drift; the push flight takes it from the
+        F/T sensor model).
+    sigma_ft_bias0_n : float
+        Its prior std before the first ``start_contact`` (no tare yet) [N].
+    tactile_bias : bool
+        Estimate the tactile offset of the present contact (``b_tac``).
+    q_tac_bias_n_sqrt_s : float
+        Its random walk [N / sqrt(s)]: slow, the offset of a steady contact is steady.
+    sigma_tac_bias0_n : float
+        Its prior std at the start of each contact [N].
+    tactile_noise : str
+        ``calibration``, ``estimator`` or ``jitter`` (module docstring); never below
+        ``sigma_tac_floor_n``.
     sigma_tac_floor_n : float
+        [N]
+    jitter_frames : int
+        Window of the ``jitter`` estimate (it needs 10 frames of the contact first; until
+        then ``sigma_tac_n``).
     history_s : float
         How long F/T measurements are kept for re-application [s].
     """
 
-    q_force_n_sqrt_s: float = 20.0
+    q_force_n_sqrt_s: float = 3.0
     sigma_ft_n: float = 0.6
     sigma_tac_n: tuple[float, float, float] = (0.7, 0.7, 2.1)
-    tactile_bias: bool = False
-    ft_bias: bool = False
-    q_bias_n_sqrt_s: float = 0.05
-    sigma_bias0_n: float = 1.0
-    adaptive_tactile: bool = False
-    sigma_tac_floor_n: float = 0.2
+    ft_bias: bool = True
+    q_ft_bias_n_sqrt_s: float = 0.05
+    sigma_ft_bias0_n: float = 1.0
+    tactile_bias: bool = True
+    q_tac_bias_n_sqrt_s: float = 0.005
+    sigma_tac_bias0_n: float = 1.0
+    tactile_noise: str = "jitter"
+    sigma_tac_floor_n: float = 0.05
+    jitter_frames: int = 30
     history_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("q_force_n_sqrt_s", "sigma_ft_n", "q_ft_bias_n_sqrt_s", "sigma_ft_bias0_n",
+                     "q_tac_bias_n_sqrt_s", "sigma_tac_bias0_n", "sigma_tac_floor_n", "history_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}={v} must be a finite value >= 0")
+        if len(self.sigma_tac_n) != 3 or not all(math.isfinite(v) and v > 0 for v in self.sigma_tac_n):
+            raise ValueError(f"sigma_tac_n={self.sigma_tac_n} must be three finite values > 0 [N]")
+        if self.tactile_noise not in TACTILE_NOISE:
+            raise ValueError(f"tactile_noise={self.tactile_noise!r} is not one of {TACTILE_NOISE}")
+        if self.jitter_frames < 10:
+            raise ValueError(f"jitter_frames={self.jitter_frames} must be >= 10")
+        if not self.sigma_ft_n > 0:
+            raise ValueError(f"sigma_ft_n={self.sigma_ft_n} must be > 0 [N]")
+
+    @classmethod
+    def paper(cls, **kw) -> FusionConfig:
+        """The paper's filter: no bias states, the tactile noise from the calibration."""
+        return cls(**{"ft_bias": False, "tactile_bias": False, "tactile_noise": "calibration", **kw})
+
+    @property
+    def bias_states(self) -> str:
+        """``none``, ``ft``, ``tactile`` or ``both``: the CLI's name of this choice."""
+        return {(False, False): "none", (True, False): "ft", (False, True): "tactile",
+                (True, True): "both"}[(self.ft_bias, self.tactile_bias)]
+
+    @staticmethod
+    def bias_flags(bias_states: str) -> dict:
+        """``FusionConfig(**bias_flags("both"))``: the flags for a CLI name (see ``bias_states``)."""
+        names = ("none", "ft", "tactile", "both")
+        if bias_states not in names:
+            raise ValueError(f"bias states {bias_states!r} is not one of {names}")
+        return {"ft_bias": bias_states in ("ft", "both"), "tactile_bias": bias_states in ("tactile", "both")}
 
 
 class ContactForceFilter:
@@ -86,22 +159,45 @@ class ContactForceFilter:
             raise ValueError("the filter needs at least one of use_ft, use_tactile")
         self.config = config
         self.use_ft, self.use_tactile = use_ft, use_tactile
-        if config.tactile_bias and config.ft_bias:
-            raise ValueError("tactile_bias and ft_bias together are not observable; choose one")
         both = use_tactile and use_ft
-        self.bias_of = "tactile" if (config.tactile_bias and both) else ("ft" if (config.ft_bias and both) else "")
-        n = 6 if self.bias_of else 3
-        P0 = np.diag([25.0] * 3 + [config.sigma_bias0_n**2] * (n - 3))
-        # Process noise per second, diag(q_F^2 I, q_b^2 I): Q = Q_rate dt.
-        self._Q_rate = np.diag([config.q_force_n_sqrt_s**2] * 3 + [config.q_bias_n_sqrt_s**2] * (n - 3))
-        self.kf = KalmanFilter(np.zeros(n), P0)
+        # Bias states only where the other sensor can tell them (a single sensor's bias is
+        # not observable from its own stream).
+        self.has_ft_bias = bool(config.ft_bias and both)
+        self.has_tac_bias = bool(config.tactile_bias and both)
+        n = 3
+        self._i_ft = self._i_tac = None
+        diag_P0, diag_q = [25.0] * 3, [config.q_force_n_sqrt_s**2] * 3
+        if self.has_ft_bias:
+            self._i_ft = slice(n, n + 3)
+            n += 3
+            diag_P0 += [config.sigma_ft_bias0_n**2] * 3
+            diag_q += [config.q_ft_bias_n_sqrt_s**2] * 3
+        if self.has_tac_bias:
+            self._i_tac = slice(n, n + 3)
+            n += 3
+            diag_P0 += [config.sigma_tac_bias0_n**2] * 3
+            diag_q += [config.q_tac_bias_n_sqrt_s**2] * 3
+        # Process noise per second, diag(q_F^2 I, q_ft^2 I, q_tac^2 I): Q = Q_rate dt.
+        self._Q_rate = np.diag(diag_q)
+        self.kf = KalmanFilter(np.zeros(n), np.diag(diag_P0))
         self.t = t0
         self.n = n
-        I, Z = np.eye(3), np.zeros((3, 3))
-        self._H_ft = np.hstack([I, I if self.bias_of == "ft" else Z])[:, :n]
-        self._H_tac = np.hstack([I, I if self.bias_of == "tactile" else Z])[:, :n]
+        I = np.eye(3)
+        self._H_ft = np.zeros((3, n))
+        self._H_ft[:, :3] = I
+        if self._i_ft is not None:
+            self._H_ft[:, self._i_ft] = I
+        # Tactile in contact (with its offset) and out of contact (no offset: no marker motion).
+        self._H_tac_free = np.zeros((3, n))
+        self._H_tac_free[:, :3] = I
+        self._H_tac = self._H_tac_free.copy()
+        if self._i_tac is not None:
+            self._H_tac[:, self._i_tac] = I
         self._R_ft = config.sigma_ft_n**2 * np.eye(3)
         self._R_tac = np.diag(np.square(config.sigma_tac_n))
+        self.contacts = 0
+        self._jit_last: np.ndarray | None = None
+        self._jit_d2: list[np.ndarray] = []
         # Recent F/T updates: (t, z, x after, P after, filter time after).
         self._log: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, float]] = []
         self.skipped = {"ft": 0, "tactile": 0}
@@ -143,8 +239,11 @@ class ContactForceFilter:
         self._log.append((t, z, self.kf.x.copy(), self.kf.P.copy(), self.t))
 
     def update_tactile(self, t_capture: float, t_now: float, force_E: np.ndarray | None,
-                       std_E: np.ndarray | None = None) -> None:
-        """Fuse a tactile measurement of the contact at ``t_capture``, arriving at ``t_now``."""
+                       std_E: np.ndarray | None = None, in_contact: bool = True) -> None:
+        """Fuse a tactile measurement of the contact at ``t_capture``, arriving at ``t_now``.
+
+        ``in_contact``: the frame shows a contact (the tactile offset applies); out of contact
+        the estimate is of an undeformed gel and carries no offset."""
         if not self.use_tactile:
             return
         if force_E is None or not np.all(np.isfinite(force_E)):
@@ -152,10 +251,12 @@ class ContactForceFilter:
             self._predict_to(t_now)
             return
         c = self.config
-        R = self._R_tac
-        if c.adaptive_tactile and std_E is not None and np.all(np.isfinite(std_E)):
-            R = np.diag(np.maximum(np.asarray(std_E, dtype=float), c.sigma_tac_floor_n) ** 2)
         z = np.asarray(force_E, dtype=float)
+        R = self._R_tac
+        if c.tactile_noise == "estimator" and std_E is not None and np.all(np.isfinite(std_E)):
+            R = np.diag(np.maximum(np.asarray(std_E, dtype=float), c.sigma_tac_floor_n) ** 2)
+        elif c.tactile_noise == "jitter" and in_contact:
+            R = self._jitter_R(z)
         # F/T updates after the capture time are undone, the tactile frame is fused at its
         # capture time, and those F/T measurements are applied again.
         i = bisect.bisect_right([e[0] for e in self._log], t_capture)
@@ -168,11 +269,49 @@ class ContactForceFilter:
         elif replay:
             replay = []  # the capture is older than the history: fuse it now (approximate)
         self._predict_to(t_capture)
-        self.kf.update(z, self._H_tac, R)
+        self.kf.update(z, self._H_tac if in_contact else self._H_tac_free, R)
         self.updates["tactile"] += 1
         for t_m, z_m in replay:
             self._apply_ft(t_m, z_m)
         self._predict_to(t_now)
+
+    def start_contact(self, t: float, ft_bias_std_n: float | np.ndarray | None = None) -> None:
+        """A new contact begins at ``t``: the priors of the bias states start again.
+
+        ``b_ft`` restarts at zero with std ``ft_bias_std_n`` (scalar or per axis of E [N]):
+        the uncertainty of the tare the F/T measurements were just re-zeroed with; None keeps
+        its present estimate. ``b_tac`` restarts at zero with ``sigma_tac_bias0_n`` (a new
+        contact, a new offset). Their correlations with the rest are dropped, and so is the
+        F/T history (a tactile frame captured before the restart is fused on arrival)."""
+        self._predict_to(t)
+        x, P = self.kf.x, self.kf.P
+        for idx, std in ((self._i_ft, ft_bias_std_n), (self._i_tac, self.config.sigma_tac_bias0_n)):
+            if idx is None or std is None:
+                continue
+            s = np.broadcast_to(np.asarray(std, dtype=float), (3,))
+            if not (np.isfinite(s).all() and (s >= 0).all()):
+                raise ValueError(f"bias prior std {s.tolist()} must be finite and >= 0 [N]")
+            x[idx] = 0.0
+            P[idx, :] = 0.0
+            P[:, idx] = 0.0
+            P[idx, idx] = np.diag(s**2)
+        self._log.clear()
+        self._jit_last, self._jit_d2 = None, []
+        self.contacts += 1
+
+    def _jitter_R(self, z: np.ndarray) -> np.ndarray:
+        """R_tac from this contact's frame-to-frame differences (``tactile_noise="jitter"``)."""
+        c = self.config
+        if self._jit_last is not None:
+            self._jit_d2.append((z - self._jit_last) ** 2)
+            if len(self._jit_d2) > c.jitter_frames:
+                del self._jit_d2[0]
+        self._jit_last = z.copy()
+        if len(self._jit_d2) < 10:
+            return self._R_tac
+        # var(z_k - z_k-1) = 2 sigma^2 for white noise on a slow signal
+        var = 0.5 * np.mean(self._jit_d2, axis=0)
+        return np.diag(np.maximum(var, c.sigma_tac_floor_n**2))
 
     def _trim(self, t: float) -> None:
         keep = t - self.config.history_s
@@ -187,8 +326,14 @@ class ContactForceFilter:
         return self.kf.x[:3].copy()
 
     @property
-    def bias(self) -> np.ndarray:
-        return self.kf.x[3:6].copy() if self.n == 6 else np.zeros(3)
+    def bias_ft(self) -> np.ndarray:
+        """Estimated F/T bias since the tare, E [N] (zeros without that state)."""
+        return self.kf.x[self._i_ft].copy() if self._i_ft is not None else np.zeros(3)
+
+    @property
+    def bias_tac(self) -> np.ndarray:
+        """Estimated tactile offset of the present contact, E [N] (zeros without that state)."""
+        return self.kf.x[self._i_tac].copy() if self._i_tac is not None else np.zeros(3)
 
     @property
     def force_std(self) -> np.ndarray:

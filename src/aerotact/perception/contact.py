@@ -3,7 +3,10 @@
 In: one ``MarkerField`` per tactile frame (30 Hz). Out: the contact state and the frames at
 which it changes (the event the controller uses to set lambda). Enter when the mean marker
 displacement stays above ``enter_px`` for ``dwell_frames`` frames; leave when it stays
-below ``leave_px`` for ``dwell_frames`` frames. Invalid frames keep the state. (The texture
+below ``leave_px`` for ``dwell_frames`` frames. Invalid frames keep the state. ``touching``
+is the more sensitive reading: in contact, or the last frame's mean displacement above
+``leave_px`` (a light touch that has not, or not yet, made a contact event; what must not
+count as free flight, e.g. for re-taring the F/T). (The texture
 recognizer's ``none`` probability offers the same interface once a texture model is used.)
 """
 
@@ -43,6 +46,12 @@ class MarkerContactDetector:
         self._count = 0
         self.events: list[tuple[int, bool]] = []
         self._k = 0
+        self.mean_px = 0.0
+
+    @property
+    def touching(self) -> bool:
+        """In contact, or the gel moved more than ``leave_px`` in the last valid frame."""
+        return self.in_contact or self.mean_px > self.config.leave_px
 
     def update(self, field: MarkerField) -> bool:
         """Feed one frame; return the contact state after it."""
@@ -52,6 +61,7 @@ class MarkerContactDetector:
             return self.in_contact
         c = self.config
         m = float(np.mean(np.linalg.norm(field.displacement_px, axis=1)))
+        self.mean_px = m
         want = m < c.leave_px if self.in_contact else m > c.enter_px
         self._count = self._count + 1 if want else 0
         if self._count >= c.dwell_frames:

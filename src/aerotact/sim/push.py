@@ -1,7 +1,8 @@
 """The push flight: the paper's force-tracking experiment in closed loop.
 
 Physics at the base tick; motion capture, IMU and the state estimator as in ``loop.fly``;
-the F/T sensor at every physics tick (averaged over each controller period); the GelSight
+the F/T sensor at every physics tick (averaged over each controller period, re-tared on the
+free flight before each contact, ``estimation.contact_force.FtTare``); the GelSight
 camera at 30 Hz through the real perception path (rendered frame -> marker tracking ->
 force estimator), one frame late; contact detection from the marker field; the fusion
 filter; the push mission and the hybrid motion-force controller. The force the controller
@@ -27,7 +28,7 @@ from aerotact.control.geometric import GeometricController
 from aerotact.control.hybrid import HybridForceBranch
 from aerotact.control.mission import MissionConfig, Phase, PushMission
 from aerotact.control.pipeline import VehicleController
-from aerotact.estimation.contact_force import FtCompensator, tactile_to_E
+from aerotact.estimation.contact_force import FtCompensator, FtTare, tactile_to_E
 from aerotact.estimation.fusion import ContactForceFilter, FusionConfig
 from aerotact.estimation.state import StateEstimator
 from aerotact.perception.contact import MarkerContactDetector
@@ -53,7 +54,7 @@ FORCE_SOURCES = ("ft", "tactile", "fused")
 PUSH_FIELDS = {
     "p": 3, "p_ref": 3, "phase": 1, "lam": 1, "in_contact": 1,
     "push_true": 1, "push_ft": 1, "push_tac": 1, "push_fused": 1, "push_used": 1, "u": 1,
-    "shear_true": 1, "tac_bias": 1,
+    "shear_true": 1, "tac_bias": 1, "ft_bias": 1,
 }
 
 
@@ -74,12 +75,16 @@ class PushConfig:
     wind_mps : float
         Mean lateral wind speed (gusting) [m/s].
     tactile_bias_n : float
-        Extra push the tactile estimate reads (sensor wear, mounting) [N].
+        Extra push the tactile estimate reads while the gel is in contact (sensor wear,
+        mounting) [N].
     contact_uv_m : (2,) tuple
         Where on the wall face to push (wall axes u, v from the pivot) [m].
     contacts_uv_m : tuple of (2,) tuples
         Several contacts in one flight, visited in order without landing (the texture tour);
         empty: the single contact at ``contact_uv_m``.
+    ft_retare : bool
+        Re-tare the F/T on the free flight before each contact (every source that uses it);
+        False: only the tare before take-off, as a sensor left alone drifts.
     texture_model : path
         Texture classifier (``.onnx`` or ``.pt``, ``aerotact train texture``) to run on every
         tactile frame with the temporal belief; empty: none. Its per-frame output is in
@@ -97,6 +102,7 @@ class PushConfig:
     contact_uv_m: tuple[float, float] = (0.0, 0.0)
     contacts_uv_m: tuple[tuple[float, float], ...] = ()
     texture_model: str | Path = ""
+    ft_retare: bool = True
 
     def __post_init__(self) -> None:
         if self.force_source not in FORCE_SOURCES:
@@ -269,6 +275,11 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
         c = push.ft
         var = c.force_noise_n**2 / cdiv + vm.n_rotors * (m_rod * c.vibration_m_s2) ** 2 / 6.0
         fcfg = replace(fcfg, sigma_ft_n=float(math.sqrt(var)))
+    if fcfg.q_ft_bias_n_sqrt_s == FusionConfig().q_ft_bias_n_sqrt_s:
+        fcfg = replace(fcfg, q_ft_bias_n_sqrt_s=push.ft.bias_walk_n_sqrt_s)  # the sensor's drift
+    # Every source that uses the F/T uses it re-tared against the free flight before each
+    # contact (the tactile contact event, the same for all sources).
+    tare = FtTare(drift_n_sqrt_s=push.ft.bias_walk_n_sqrt_s)
     fusion = ContactForceFilter(fcfg, use_ft=src in ("ft", "fused"), use_tactile=src in ("tactile", "fused"))
     n_E_W = R_wall[:, 2]
 
@@ -316,19 +327,27 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
             ft_mean = BaseWrench(t, ft_sum_f / max(ft_n, 1), np.zeros(3))
             ft_sum_f[:] = 0.0
             ft_n = 0
-            F_ft_E = comp.contact_force(ft_mean, imu_s)
+            F_ft_raw = comp.contact_force(ft_mean, imu_s)
             # Tactile frames that have arrived: track -> estimate -> fuse (at capture time).
             for frame in camera.poll(t):
                 fld = tracker.update(frame.image)
+                was_contact = detector.in_contact
                 detector.update(fld)
+                if detector.in_contact and not was_contact:
+                    # A contact begins: re-zero the F/T on the free flight before it, and
+                    # restart the filter's bias priors (the F/T's from that tare).
+                    if push.ft_retare:
+                        tare.freeze(t)
+                    fusion.start_contact(t, tare.std if push.ft_retare else None)
                 F_S = np.full(3, np.nan)
                 if fld.frame_valid:
                     pred = estimator.predict(fld.feature())
                     F_S = pred.force[0].copy()
-                    F_S[2] -= push.tactile_bias_n  # reads more push (z_S points into the wall)
+                    if frame.truth is not None and frame.truth.in_contact:
+                        F_S[2] -= push.tactile_bias_n  # reads more push (z_S points into the wall)
                     F_tac_E = tactile_to_E(F_S)
                     std_E = np.abs(tactile_to_E(pred.std[0]))
-                    fusion.update_tactile(frame.t_capture, t, F_tac_E, std_E)
+                    fusion.update_tactile(frame.t_capture, t, F_tac_E, std_E, in_contact=detector.in_contact)
                 else:
                     fusion.update_tactile(frame.t_capture, t, None)
                 tex = recognizer.update(frame.image, frame.t_capture) if recognizer is not None else None
@@ -339,6 +358,8 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
                         log.texture(frame.t_capture, tex.probs, tex.belief, tex.texture, classes=recognizer.classes)
                         if tex.event is not None:
                             log.event(frame.t_capture, f"texture recogniser: {tex.event.kind}")
+            tare.update(t, F_ft_raw, detector.touching)  # a light touch is not free flight
+            F_ft_E = F_ft_raw - tare.value
             fusion.update_ft(t, F_ft_E)
             R_WE = xs.R @ vm.R_B_E
             n_E = R_WE.T @ n_E_W
@@ -398,7 +419,8 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
                 push_used=push_used,
                 u=branch.u if branch.lam else 0.0,
                 shear_true=shear,
-                tac_bias=-float(fusion.bias @ n_Ee),
+                tac_bias=-float(fusion.bias_tac @ n_Ee),
+                ft_bias=-float(fusion.bias_ft @ n_Ee),
             )
         if done_at is not None and duration_s is None:
             break
@@ -409,6 +431,7 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
     data = rec.arrays()
     info = mission.describe()
     info.update({"n_W": n_E_W.tolist(), "wall_p": p_face.tolist(), "wall_R": R_wall.tolist(), "fusion_skipped": dict(fusion.skipped), "fusion_updates": dict(fusion.updates),
+                 "ft_tares": tare.tares, "fusion_bias_states": fcfg.bias_states,
                  "frames_dropped": camera.dropped, "contact_events": detector.events})
     metrics = push_metrics(data, push, info)
     metrics["real_time_factor"] = world.time / wall if wall > 0 else math.inf
