@@ -73,6 +73,12 @@ def main() -> None:
     a = ap.parse_args()
     if a.seeds < 1:
         ap.error(f"--seeds must be >= 1, got {a.seeds}")
+    if a.workers < 1:
+        ap.error(f"--workers must be >= 1, got {a.workers}")
+    from pathlib import Path
+
+    if not Path(a.force_model).is_file():
+        ap.error(f"--force-model {a.force_model!r} not found (make one with `aerotact train force`)")
     jobs = [(n, s, a.force_model, a.force_ref, a.tactile_bias_n) for n in a.only for s in range(a.seeds)]
     res: dict = {n: {} for n in a.only}
     with ProcessPoolExecutor(a.workers) as ex:

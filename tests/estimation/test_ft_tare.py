@@ -54,3 +54,26 @@ def test_a_long_light_touch_leaves_the_older_free_flight_with_more_uncertainty()
     np.testing.assert_allclose(tare.value, 0.2, atol=1e-12)  # the touch is not in the tare
     # it keeps 0.7-1.7 s (the last guard_s before the touch dropped), centred 1.2 s: drifted since
     np.testing.assert_allclose(tare.std, 0.05 * np.sqrt(4.0 - 1.2), rtol=0.01)
+
+
+def test_a_contact_right_after_another_keeps_the_old_tare():
+    rng = np.random.default_rng(3)
+    tare = FtTare(window_s=1.0, guard_s=0.3)
+    t = 0.0
+    for k in range(600):  # free flight at 0.2 N, then a contact
+        t = k / 300
+        tare.update(t, 0.2 + rng.normal(0, 0.05, 3), touching=False)
+    tare.update(t + 0.01, np.zeros(3), touching=True)
+    assert tare.freeze(t + 0.01)
+    for k in range(1, 2400):  # an 8 s contact; the bias has moved meanwhile
+        tare.update(t + k / 300, np.array([0, 0, -5.0]), touching=True)
+    t_end = t + 8.0
+    for k in range(1, 60):  # 0.2 s of free flight (inside the guard), then touching again
+        tare.update(t_end + k / 300, np.full(3, 0.6), touching=False)
+    tare.update(t_end + 0.2, np.zeros(3), touching=True)
+    # no stale pre-contact readings reused: no new tare, the old one with a wider uncertainty
+    std0 = tare.std.copy()
+    assert not tare.freeze(t_end + 0.2)
+    np.testing.assert_allclose(tare.value, 0.2, atol=0.02)
+    assert tare.tares == 1 and np.all(tare.std > std0)
+    tare.update(t_end + 0.3, None, touching=False)  # a missing reading is skipped

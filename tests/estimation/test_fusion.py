@@ -69,6 +69,36 @@ def test_late_tactile_frames_are_fused_at_their_capture_time():
     assert late.late_tactile == len(tac)
 
 
+def test_frames_later_than_a_frame_with_gaps_and_contact_changes_equal_in_order_fusion():
+    """Two frames late, F/T readings missing for a while, frames out of contact: after every
+    arrival the filter equals one fed the same measurements in time order (none is lost)."""
+    rng = np.random.default_rng(12)
+    cfg = FusionConfig(q_force_n_sqrt_s=0.3)
+    ft = [(k / 300, None if 40 <= k < 70 else rng.normal(size=3) - [0, 0, 5]) for k in range(1, 151)]
+    tac = [(k / 30, rng.normal(0, 0.1, 3) - [0, 0, 5.5], k > 3) for k in range(1, 15)]
+    late = ContactForceFilter(cfg)
+    events = sorted([(t, 0, None, z, None) for t, z in ft] + [(t + 2 / 30, 1, t, z, c) for t, z, c in tac],
+                    key=lambda e: (e[0], e[1]))
+    arrived: list = []
+    for t_arr, kind, t_cap, z, c in events:
+        if kind == 0:
+            late.update_ft(t_arr, z)
+            arrived.append((t_arr, 0, z, None))
+            continue
+        late.update_tactile(t_cap, t_arr, z, in_contact=c)
+        arrived.append((t_cap, 1, z, c))
+        ref = ContactForceFilter(cfg)
+        for t, k, zz, cc in sorted(arrived, key=lambda e: (e[0], e[1])):
+            if k == 0:
+                ref.update_ft(t, zz)
+            else:
+                ref.update_tactile(t, t, zz, in_contact=cc)
+        ref._predict_to(late.t)
+        np.testing.assert_allclose(late.kf.x, ref.kf.x, atol=1e-9)
+        np.testing.assert_allclose(late.kf.P, ref.kf.P, atol=1e-12)
+    assert late.updates["tactile"] == len(tac) and late.skipped["ft"] == 30
+
+
 def test_nonfinite_measurements_are_skipped_and_counted():
     f = ContactForceFilter(FusionConfig())
     f.update_ft(0.01, np.array([np.nan, 0, 0]))
@@ -159,11 +189,21 @@ def test_only_one_bias_state_takes_the_whole_difference():
 
 
 def test_out_of_contact_tactile_frames_carry_no_offset():
-    f = ContactForceFilter(FusionConfig())
-    P_before = f.kf.P[f._i_tac, f._i_tac].copy()
-    f.update_tactile(0.0, 0.0, np.zeros(3), in_contact=False)
-    np.testing.assert_allclose(f.kf.P[f._i_tac, f._i_tac], P_before)  # b_tac untouched
-    np.testing.assert_allclose(f.bias_tac, 0.0)
+    truth, off = np.array([0.0, 0.0, -5.0]), np.array([0.0, 0.0, -1.0])
+    moved = {}
+    for c in (True, False):
+        rng = np.random.default_rng(9)
+        f = ContactForceFilter(FusionConfig(q_force_n_sqrt_s=0.1, tactile_noise="calibration",
+                                            sigma_tac_n=(0.1, 0.1, 0.1)))
+        f.start_contact(0.0, ft_bias_std_n=0.01)
+        for k in range(1, 301):  # the fresh F/T pins the force
+            f.update_ft(k / 300, truth + rng.normal(0, 0.6, 3))
+        f.update_tactile(f.t, f.t, truth + off, in_contact=c)
+        moved[c] = f.bias_tac
+    # in contact the 1 N difference is the tactile offset; out of contact it cannot be (the
+    # offset state is not even correlated with the force yet: it stays exactly where it was)
+    assert moved[True][2] == pytest.approx(-1.0, abs=0.15)
+    np.testing.assert_array_equal(moved[False], 0.0)
 
 
 def test_start_contact_restarts_the_bias_priors():
@@ -198,6 +238,8 @@ def test_fusion_config_names_what_is_wrong():
         FusionConfig(tactile_noise="kalman")
     with pytest.raises(ValueError, match="q_force_n_sqrt_s=-1"):
         FusionConfig(q_force_n_sqrt_s=-1.0)
+    with pytest.raises(ValueError, match="sigma_tac_floor_n=0"):
+        FusionConfig(sigma_tac_floor_n=0.0)
     with pytest.raises(ValueError, match="bias states 'all'"):
         FusionConfig.bias_flags("all")
     assert FusionConfig().bias_states == "both" and FusionConfig.paper().bias_states == "none"

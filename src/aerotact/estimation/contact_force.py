@@ -103,7 +103,7 @@ class FtTare:
             self._t_contact = t
             while self._buf and self._buf[-1][0] > t - self.guard_s:
                 self._buf.pop()
-        elif t - self._t_contact > self.guard_s and np.isfinite(force_E).all():
+        elif t - self._t_contact > self.guard_s and force_E is not None and np.isfinite(force_E).all():
             self._buf.append((t, np.array(force_E, dtype=float)))
         # the last window_s of free flight, however long ago (up to guard_s of it is dropped
         # again if a touch follows)
@@ -113,9 +113,11 @@ class FtTare:
                 self._buf.popleft()
 
     def freeze(self, t: float) -> bool:
-        """Take the buffered free flight as the new zero at ``t``. Returns False (and keeps
-        the old zero, its uncertainty grown by the drift since) when fewer than 10 readings
-        are left, as when a contact follows another within ``guard_s + window_s``."""
+        """Take the buffered free flight as the new zero at ``t`` (the readings are used up:
+        the next tare needs free flight after this contact). Returns False, and keeps the old
+        zero with its uncertainty grown by the drift since, when fewer than 10 readings are
+        left: a contact that follows the last within about ``2 guard_s``, or the detector
+        flickering out and back in during one contact."""
         samples = [f for ts, f in self._buf if ts <= t - self.guard_s]
         if len(samples) < 10:
             self.std = np.sqrt(self.std**2 + self.drift**2 * max(t - self.t_value, 0.0))
@@ -123,6 +125,7 @@ class FtTare:
             return False
         F = np.asarray(samples)
         t_mid = float(np.mean([ts for ts, _ in self._buf if ts <= t - self.guard_s]))
+        self._buf.clear()
         self.value = F.mean(axis=0)
         sem2 = F.var(axis=0, ddof=1) / len(F)
         self.std = np.sqrt(sem2 + self.drift**2 * max(t - t_mid, 0.0))

@@ -22,10 +22,10 @@ drift. With only one of the two states the filter takes the whole difference for
 sensor's bias.
 
 Asynchronous updates at each sensor's rate. The tactile measurement describes the contact at
-its capture time, about one frame (33 ms) before it arrives: the filter keeps the F/T
+its capture time, about one frame (33 ms) before it arrives: the filter keeps the
 measurements of the last half second and, when a tactile frame arrives, goes back to the
-state at its capture time, fuses it there, and re-applies the F/T measurements that came
-after (buffer and re-apply, exact for a linear filter). A missing or non-finite measurement
+state at its capture time, fuses it there, and re-applies the measurements (F/T and earlier
+tactile) that came after (buffer and re-apply, exact for a linear filter). A missing or non-finite measurement
 skips its update and is counted.
 
 The tactile noise ``R_tac`` (``tactile_noise``): ``calibration``, the estimator's test RMSE
@@ -85,12 +85,12 @@ class FusionConfig:
         ``calibration``, ``estimator`` or ``jitter`` (module docstring); never below
         ``sigma_tac_floor_n``.
     sigma_tac_floor_n : float
-        [N]
+        [N], > 0 (0.05; it was 0.2 when only ``estimator`` used it).
     jitter_frames : int
-        Window of the ``jitter`` estimate (it needs 10 frames of the contact first; until
-        then ``sigma_tac_n``).
+        Window of the ``jitter`` estimate (it needs 11 frames of the contact first, 10
+        differences; until then ``sigma_tac_n``).
     history_s : float
-        How long F/T measurements are kept for re-application [s].
+        How long measurements are kept for re-application [s].
     """
 
     q_force_n_sqrt_s: float = 3.0
@@ -115,6 +115,9 @@ class FusionConfig:
                 raise ValueError(f"{name}={v} must be a finite value >= 0")
         if len(self.sigma_tac_n) != 3 or not all(math.isfinite(v) and v > 0 for v in self.sigma_tac_n):
             raise ValueError(f"sigma_tac_n={self.sigma_tac_n} must be three finite values > 0 [N]")
+        if not self.sigma_tac_floor_n > 0:
+            raise ValueError(f"sigma_tac_floor_n={self.sigma_tac_floor_n} must be > 0 [N] (a tactile noise of "
+                             "zero would make the filter trust two identical frames absolutely)")
         if self.tactile_noise not in TACTILE_NOISE:
             raise ValueError(f"tactile_noise={self.tactile_noise!r} is not one of {TACTILE_NOISE}")
         if self.jitter_frames < 10:
@@ -124,7 +127,8 @@ class FusionConfig:
 
     @classmethod
     def paper(cls, **kw) -> FusionConfig:
-        """The paper's filter: no bias states, the tactile noise from the calibration."""
+        """The paper's filter: no bias states, the tactile noise from the calibration (with
+        our q_F of 3 N/sqrt(s); the paper gives none, ours used 20 before)."""
         return cls(**{"ft_bias": False, "tactile_bias": False, "tactile_noise": "calibration", **kw})
 
     @property
@@ -198,8 +202,9 @@ class ContactForceFilter:
         self.contacts = 0
         self._jit_last: np.ndarray | None = None
         self._jit_d2: list[np.ndarray] = []
-        # Recent F/T updates: (t, z, x after, P after, filter time after).
-        self._log: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, float]] = []
+        # Recent measurement updates (F/T and tactile), in the order of their times:
+        # (t, z, H, R, x after, P after, filter time after).
+        self._log: list[tuple] = []
         self.skipped = {"ft": 0, "tactile": 0}
         self.updates = {"ft": 0, "tactile": 0}
         self.late_tactile = 0
@@ -214,9 +219,6 @@ class ContactForceFilter:
         # np.diag(q * dt): zeros off the diagonal)
         self.kf.P = self.kf.P + self._Q_rate * dt
         self.t = t
-
-    def _ft_update(self, z: np.ndarray) -> None:
-        self.kf.update(z, self._H_ft, self._R_ft)
 
     # ---------------------------------------------------------------- public API
 
@@ -233,10 +235,14 @@ class ContactForceFilter:
         self._trim(t)
 
     def _apply_ft(self, t: float, z: np.ndarray) -> None:
+        self._apply(t, z, self._H_ft, self._R_ft)
+
+    def _apply(self, t: float, z: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
+        """Predict to ``t``, fuse ``z = H x + v, v ~ N(0, R)``, and log it with the state after
+        it (for re-application when an older tactile frame arrives)."""
         self._predict_to(t)
-        self._ft_update(z)
-        # The state after this update, for re-application of later tactile frames.
-        self._log.append((t, z, self.kf.x.copy(), self.kf.P.copy(), self.t))
+        self.kf.update(z, H, R)
+        self._log.append((t, z, H, R, self.kf.x.copy(), self.kf.P.copy(), self.t))
 
     def update_tactile(self, t_capture: float, t_now: float, force_E: np.ndarray | None,
                        std_E: np.ndarray | None = None, in_contact: bool = True) -> None:
@@ -257,22 +263,27 @@ class ContactForceFilter:
             R = np.diag(np.maximum(np.asarray(std_E, dtype=float), c.sigma_tac_floor_n) ** 2)
         elif c.tactile_noise == "jitter" and in_contact:
             R = self._jitter_R(z)
-        # F/T updates after the capture time are undone, the tactile frame is fused at its
-        # capture time, and those F/T measurements are applied again.
+        H = self._H_tac if in_contact else self._H_tac_free
+        # Every measurement fused after the capture time (F/T and tactile alike) is undone,
+        # the frame is fused at its capture time, and those measurements are applied again.
         i = bisect.bisect_right([e[0] for e in self._log], t_capture)
-        replay = [(e[0], e[1]) for e in self._log[i:]]
-        if replay and i > 0:
-            _, _, x, P, t_state = self._log[i - 1]
+        replay: list = []
+        if i > 0:
+            replay = [(e[0], e[1], e[2], e[3]) for e in self._log[i:]]
+            *_, x, P, t_state = self._log[i - 1]
             self.kf.x, self.kf.P, self.t = x.copy(), P.copy(), t_state
             del self._log[i:]
-            self.late_tactile += 1
-        elif replay:
-            replay = []  # the capture is older than the history: fuse it now (approximate)
-        self._predict_to(t_capture)
-        self.kf.update(z, self._H_tac if in_contact else self._H_tac_free, R)
+            if replay:
+                self.late_tactile += 1
+            t_fuse = t_capture
+        else:
+            # Older than the whole history (or none kept since ``start_contact``): fuse it
+            # now, at the filter's time (approximate).
+            t_fuse = max(self.t, t_capture)
+        self._apply(t_fuse, z, H, R)
         self.updates["tactile"] += 1
-        for t_m, z_m in replay:
-            self._apply_ft(t_m, z_m)
+        for t_m, z_m, H_m, R_m in replay:
+            self._apply(t_m, z_m, H_m, R_m)
         self._predict_to(t_now)
 
     def start_contact(self, t: float, ft_bias_std_n: float | np.ndarray | None = None) -> None:
@@ -282,7 +293,8 @@ class ContactForceFilter:
         the uncertainty of the tare the F/T measurements were just re-zeroed with; None keeps
         its present estimate. ``b_tac`` restarts at zero with ``sigma_tac_bias0_n`` (a new
         contact, a new offset). Their correlations with the rest are dropped, and so is the
-        F/T history (a tactile frame captured before the restart is fused on arrival)."""
+        measurement history (a tactile frame captured before the restart is fused on
+        arrival)."""
         self._predict_to(t)
         x, P = self.kf.x, self.kf.P
         for idx, std in ((self._i_ft, ft_bias_std_n), (self._i_tac, self.config.sigma_tac_bias0_n)):

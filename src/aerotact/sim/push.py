@@ -336,9 +336,10 @@ def _fly_push(push, config, seed, duration_s, estimator, texture, log, snapshot_
                 if detector.in_contact and not was_contact:
                     # A contact begins: re-zero the F/T on the free flight before it, and
                     # restart the filter's bias priors (the F/T's from that tare).
-                    if push.ft_retare:
-                        tare.freeze(t)
-                    fusion.start_contact(t, tare.std if push.ft_retare else None)
+                    # (no new tare, e.g. a detector flicker: the F/T zero and its drift
+                    # estimate stay; the tactile offset restarts either way)
+                    new_tare = push.ft_retare and tare.freeze(t)
+                    fusion.start_contact(t, tare.std if new_tare else None)
                 F_S = np.full(3, np.nan)
                 if fld.frame_valid:
                     pred = estimator.predict(fld.feature())
