@@ -151,9 +151,5 @@ def test_fly_push_and_experiment_errors(tmp_path):
     assert r.exit_code == 2 and "calibration, estimator, jitter" in r.output and "'bogus'" in r.output
     r = runner.invoke(app, ["experiment", "force-tracking", "--bias-state", "all"])
     assert r.exit_code == 2 and "none, ft, tactile, both" in r.output
-    from aerotact import cli
-    from aerotact.estimation import fusion
-
-    assert cli.TACTILE_NOISE == fusion.TACTILE_NOISE  # the CLI's copy (kept to import lazily)
     d = _json(runner.invoke(app, ["scenarios", "--json"]))
     assert "push" in d["scenarios"]

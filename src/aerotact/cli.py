@@ -99,8 +99,6 @@ def scenarios(
 
 
 DEFAULT_FORCE_MODEL = Path("runs/cache/quick/force_knn.force")  # what `make demo` builds
-BIAS_STATES = ("none", "ft", "tactile", "both")
-TACTILE_NOISE = ("calibration", "estimator", "jitter")  # = estimation.fusion.TACTILE_NOISE
 _PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_undershoot_n", "pos_rmse_mm",
               "pos_std_mm", "contact_time_s", "aborted", "real_time_factor")
 
@@ -108,7 +106,7 @@ _PUSH_KEYS = ("force_source", "force_rmse_n", "force_overshoot_n", "force_unders
 def _push_config(force_source, force_ref, wall_tilt_deg, wind_mps, tactile_bias_n, force_model, config,
                  bias_state="both", tactile_noise="jitter"):
     from aerotact.control.force import ForceControlConfig
-    from aerotact.estimation.fusion import FusionConfig
+    from aerotact.estimation.fusion import BIAS_STATES, TACTILE_NOISE, FusionConfig
     from aerotact.sim.push import PushConfig
 
     if tactile_noise not in TACTILE_NOISE:

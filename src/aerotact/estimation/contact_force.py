@@ -19,9 +19,9 @@ Tactile: the estimator gives the force in the sensor frame S; ``F_E = R_E_S F_S`
 
 from __future__ import annotations
 
-import numpy as np
-
 from collections import deque
+
+import numpy as np
 
 from aerotact.sensors.gelsight.camera import R_E_S
 from aerotact.so3 import cross
@@ -118,13 +118,13 @@ class FtTare:
         zero with its uncertainty grown by the drift since, when fewer than 10 readings are
         left: a contact that follows the last within about ``2 guard_s``, or the detector
         flickering out and back in during one contact."""
-        samples = [f for ts, f in self._buf if ts <= t - self.guard_s]
+        samples = [(ts, f) for ts, f in self._buf if ts <= t - self.guard_s]
         if len(samples) < 10:
             self.std = np.sqrt(self.std**2 + self.drift**2 * max(t - self.t_value, 0.0))
             self.t_value = t
             return False
-        F = np.asarray(samples)
-        t_mid = float(np.mean([ts for ts, _ in self._buf if ts <= t - self.guard_s]))
+        F = np.asarray([f for _, f in samples])
+        t_mid = float(np.mean([ts for ts, _ in samples]))
         self._buf.clear()
         self.value = F.mean(axis=0)
         sem2 = F.var(axis=0, ddof=1) / len(F)

@@ -41,14 +41,16 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from aerotact.estimation.kalman import KalmanFilter
 
-__all__ = ["FusionConfig", "ContactForceFilter", "TACTILE_NOISE"]
+__all__ = ["FusionConfig", "ContactForceFilter", "BIAS_STATES", "TACTILE_NOISE"]
 
+BIAS_STATES = ("none", "ft", "tactile", "both")
 TACTILE_NOISE = ("calibration", "estimator", "jitter")
 
 
@@ -140,9 +142,8 @@ class FusionConfig:
     @staticmethod
     def bias_flags(bias_states: str) -> dict:
         """``FusionConfig(**bias_flags("both"))``: the flags for a CLI name (see ``bias_states``)."""
-        names = ("none", "ft", "tactile", "both")
-        if bias_states not in names:
-            raise ValueError(f"bias states {bias_states!r} is not one of {names}")
+        if bias_states not in BIAS_STATES:
+            raise ValueError(f"bias states {bias_states!r} is not one of {BIAS_STATES}")
         return {"ft_bias": bias_states in ("ft", "both"), "tactile_bias": bias_states in ("tactile", "both")}
 
 
@@ -201,7 +202,7 @@ class ContactForceFilter:
         self._R_tac = np.diag(np.square(config.sigma_tac_n))
         self.contacts = 0
         self._jit_last: np.ndarray | None = None
-        self._jit_d2: list[np.ndarray] = []
+        self._jit_d2: deque[np.ndarray] = deque(maxlen=config.jitter_frames)
         # Recent measurement updates (F/T and tactile), in the order of their times:
         # (t, z, H, R, x after, P after, filter time after).
         self._log: list[tuple] = []
@@ -308,7 +309,8 @@ class ContactForceFilter:
             P[:, idx] = 0.0
             P[idx, idx] = np.diag(s**2)
         self._log.clear()
-        self._jit_last, self._jit_d2 = None, []
+        self._jit_last = None
+        self._jit_d2.clear()
         self.contacts += 1
 
     def _jitter_R(self, z: np.ndarray) -> np.ndarray:
@@ -316,8 +318,6 @@ class ContactForceFilter:
         c = self.config
         if self._jit_last is not None:
             self._jit_d2.append((z - self._jit_last) ** 2)
-            if len(self._jit_d2) > c.jitter_frames:
-                del self._jit_d2[0]
         self._jit_last = z.copy()
         if len(self._jit_d2) < 10:
             return self._R_tac
