@@ -292,17 +292,16 @@ def _force_estimation_blocks(fe: dict, figs: dict) -> list:
 
 def _force_tracking_blocks(ft: dict, figs: dict, config) -> list:
     """Section 2: Table II (mean ± std per force source beside the paper's) and the traces."""
-    from aerotact.experiments.force_tracking import PAPER_TABLE_II
+    from aerotact.experiments.force_tracking import PAPER_TABLE_II, TABLE_II_ROWS
 
     names = {"ft": "F/T only", "tactile": "tactile only", "fused": "fusion"}
     srcs = [s for s in ("ft", "tactile", "fused") if s in ft]
-    labels = [("force_rmse_n", "Force RMSE (N)"), ("force_overshoot_n", "Force overshoot (N)"),
-              ("force_undershoot_n", "Force undershoot (N)"), ("pos_rmse_mm", "Pos RMSE (mm)"),
-              ("pos_std_mm", "Pos std dev (mm)")]
     rows = []
-    for k, lab in labels:
+    for k, lab in TABLE_II_ROWS:
+        if k not in ft[srcs[0]]:  # a summary written before the metric existed
+            continue
         rows.append([lab] + [f"{_fmt(ft[s][k])} ± {_fmt(ft[s][k + '_std'])}" for s in srcs]
-                    + [_fmt(v) for v in PAPER_TABLE_II[k]])
+                    + ([_fmt(v) for v in PAPER_TABLE_II[k]] if k in PAPER_TABLE_II else ["-"] * 3))
     rows.append(["aborted flights"] + [str(ft[s]["aborted"]) for s in srcs] + ["-"] * 3)
     blocks: list = [
         ("h", 2, "2. Force tracking: F/T, tactile and fused feedback (Table II)"),
@@ -312,7 +311,7 @@ def _force_tracking_blocks(ft: dict, figs: dict, config) -> list:
         ("p", f"Ours: mean ± std over {ft['seeds']} seeds per source, each a full flight (take-off, approach, "
               f"{config.onboard.mission.force_time_s:g} s of force control at {config.onboard.force.F_ref_n:g} N, "
               "retreat, landing); forces against "
-              "simulated ground truth, positions in the wall plane during force control. The F/T is re-tared on the "
+              "the source's own reading (the paper's measure) and against simulated ground truth, positions in the wall plane during force control. The F/T is re-tared on the "
               "free flight before the touch; the fused filter carries bias states for the F/T drift and the tactile "
               "offset and measures the tactile noise in the contact. Paper: real flights, forces against the sensors' "
               "own readings. Our position errors are "

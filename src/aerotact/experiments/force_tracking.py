@@ -22,26 +22,43 @@ from aerotact.onboard.build import load_force_estimator
 from aerotact.onboard.config import FORCE_SOURCES
 from aerotact.sim.scheduler import FlightResult, fly
 
-__all__ = ["METRIC_KEYS", "PAPER_TABLE_II", "run_force_tracking", "summarise", "table_markdown", "plot_traces"]
+__all__ = ["METRIC_KEYS", "PAPER_TABLE_II", "TABLE_II_ROWS", "run_force_tracking", "summarise", "table_markdown", "plot_traces"]
 
 METRIC_KEYS = (
     "force_rmse_n",
     "force_overshoot_n",
     "force_undershoot_n",
+    "force_rmse_meas_n",
+    "force_overshoot_meas_n",
+    "force_undershoot_meas_n",
     "pos_rmse_mm",
     "pos_std_mm",
     "contact_time_s",
     "real_time_factor",
 )
 
-# Paper, Table II (real flights): F/T only, tactile only, fused.
+# Paper, Table II (real flights): F/T only, tactile only, fused. Its forces are the sensors' own
+# readings ("given the absence of ground truth for contact force", Sec. V-C), so they sit beside
+# our ``_meas`` metrics; the true-force rows have no paper counterpart.
 PAPER_TABLE_II = {
-    "force_rmse_n": (0.85, 0.95, 0.74),
-    "force_overshoot_n": (2.73, 3.26, 2.95),
-    "force_undershoot_n": (2.76, 2.69, 1.49),
+    "force_rmse_meas_n": (0.85, 0.95, 0.74),
+    "force_overshoot_meas_n": (2.73, 3.26, 2.95),
+    "force_undershoot_meas_n": (2.76, 2.69, 1.49),
     "pos_rmse_mm": (11.28, 10.43, 9.42),
     "pos_std_mm": (10.99, 10.21, 8.46),
 }
+
+# Table II's rows: metric key and label, in order (the paper's measure first).
+TABLE_II_ROWS = (
+    ("force_rmse_meas_n", "Force RMSE, own reading (N)"),
+    ("force_overshoot_meas_n", "Force overshoot, own reading (N)"),
+    ("force_undershoot_meas_n", "Force undershoot, own reading (N)"),
+    ("force_rmse_n", "Force RMSE, true push (N)"),
+    ("force_overshoot_n", "Force overshoot, true push (N)"),
+    ("force_undershoot_n", "Force undershoot, true push (N)"),
+    ("pos_rmse_mm", "Pos RMSE (mm)"),
+    ("pos_std_mm", "Pos std dev (mm)"),
+)
 
 
 def run_force_tracking(
@@ -118,24 +135,18 @@ def summarise(per_seed: list[dict], seeds: int, sources: tuple[str, ...] = FORCE
 def table_markdown(summary: dict) -> str:
     """Table II: ours (mean +- std over seeds) beside the paper's."""
     names = {"ft": "F/T only", "tactile": "tactile only", "fused": "fusion"}
-    label = {
-        "force_rmse_n": "Force RMSE (N)",
-        "force_overshoot_n": "Force overshoot (N)",
-        "force_undershoot_n": "Force undershoot (N)",
-        "pos_rmse_mm": "Pos RMSE (mm)",
-        "pos_std_mm": "Pos std dev (mm)",
-    }
     srcs = [s for s in FORCE_SOURCES if s in summary]
     head = "| metric | " + " | ".join(f"{names[s]} (ours)" for s in srcs) + " | " + " | ".join(
         f"{names[s]} (paper)" for s in FORCE_SOURCES) + " |"
     sep = "|---" * (1 + len(srcs) + 3) + "|"
     lines = [head, sep]
-    for k, lab in label.items():
+    for k, lab in TABLE_II_ROWS:
         ours = " | ".join(f"{summary[s][k]:.2f} +- {summary[s][k + '_std']:.2f}" for s in srcs)
-        paper = " | ".join(f"{v:.2f}" for v in PAPER_TABLE_II[k])
+        paper = " | ".join(f"{v:.2f}" for v in PAPER_TABLE_II[k]) if k in PAPER_TABLE_II else " | ".join(["-"] * 3)
         lines.append(f"| {lab} | {ours} | {paper} |")
-    lines.append(f"\nOurs: mean +- std over {summary['seeds']} seeds, simulated flights, forces against "
-                 "simulated ground truth. Paper: real flights, forces against the sensors' own readings.")
+    lines.append(f"\nOurs: mean +- std over {summary['seeds']} seeds, simulated flights; 'own reading' is the "
+                 "force the controller used (the source's measurement), 'true push' the simulated ground truth. "
+                 "Paper: real flights, forces against the sensors' own readings (no ground truth).")
     return "\n".join(lines)
 
 

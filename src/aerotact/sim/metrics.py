@@ -95,6 +95,9 @@ def push_metrics(data: dict, F_ref: float, force_source: str, info: dict) -> dic
     - ``force_overshoot_n``: largest excursion of the true push above F_ref from engagement to
       the end of force control; ``force_undershoot_n``: largest excursion below F_ref from 1 s
       after engagement (the push starts below F_ref and ramps up: that rise is not undershoot).
+      ``force_overshoot_meas_n`` / ``force_undershoot_meas_n``: the same of the source's own
+      measurement. The ``_meas`` metrics are what the paper could measure: its real flights
+      had no ground truth, so its Table II is against the sensors' readings.
     - ``pos_rmse_mm`` / ``pos_std_mm``: position error in the wall plane (the motion-controlled
       directions) during force control: RMS of its norm, and the square root of the summed
       variances of its two components.
@@ -116,7 +119,8 @@ def push_metrics(data: dict, F_ref: float, force_source: str, info: dict) -> dic
         t1 = t[-1]
     if not math.isfinite(t0):
         out.update({k: math.nan for k in ("force_rmse_n", "force_rmse_meas_n", "force_overshoot_n",
-                                          "force_undershoot_n", "pos_rmse_mm", "pos_std_mm")})
+                                          "force_undershoot_n", "force_overshoot_meas_n",
+                                          "force_undershoot_meas_n", "pos_rmse_mm", "pos_std_mm")})
         out["contact_time_s"] = 0.0
         return out
     w = (t >= t0 + 1.0) & (t <= t1)
@@ -125,6 +129,7 @@ def push_metrics(data: dict, F_ref: float, force_source: str, info: dict) -> dic
     e = data["push_true"][w] - F_ref
     e_all = data["push_true"][w_all] - F_ref
     em = data["push_used"][w] - F_ref
+    em_all = data["push_used"][w_all] - F_ref
     err = data["p"][w] - data["p_ref"][w]
     err_plane = err - np.outer(err @ wall_n, wall_n)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
@@ -134,6 +139,8 @@ def push_metrics(data: dict, F_ref: float, force_source: str, info: dict) -> dic
         "force_rmse_meas_n": float(np.sqrt(np.nanmean(em * em))) if em.size else math.nan,
         "force_overshoot_n": float(max(0.0, e_all.max())) if e_all.size else math.nan,
         "force_undershoot_n": float(max(0.0, -e.min())) if e.size else math.nan,
+        "force_overshoot_meas_n": float(max(0.0, np.nanmax(em_all))) if np.any(np.isfinite(em_all)) else math.nan,
+        "force_undershoot_meas_n": float(max(0.0, -np.nanmin(em))) if np.any(np.isfinite(em)) else math.nan,
         "pos_rmse_mm": 1e3 * float(np.sqrt(np.mean(np.sum(err_plane**2, axis=1)))) if e.size else math.nan,
         "pos_std_mm": 1e3 * float(np.sqrt(np.sum(np.var(err_plane, axis=0)))) if e.size else math.nan,
         "contact_time_s": float(np.sum(data["push_true"][in_force] > 0) * dt),
