@@ -5,6 +5,10 @@ reads such files and prints the table (``experiments.force_tracking.table_markdo
 
     python benchmarks/realism_table.py --source ft --seeds 10 --out ft.json
     python benchmarks/realism_table.py --combine ft.json tactile.json fused.json
+
+``--layer JSON`` adds a config layer on top (an ablation: ``'{"realism": {"rod": {"compliant":
+false}}}'`` flies the welded rod); ``--paired A.json B.json`` prints the per-seed differences
+B - A of two such files of one source.
 """
 
 import argparse
@@ -29,7 +33,19 @@ def main() -> None:
     ap.add_argument("--force-model", default="/tmp/paper_force/knn2.force")
     ap.add_argument("--out")
     ap.add_argument("--combine", nargs="*")
+    ap.add_argument("--layer", default="{}")
+    ap.add_argument("--paired", nargs=2)
     a = ap.parse_args()
+    if a.paired:
+        A, B = ({r["seed"]: r for r in json.loads(Path(f).read_text())["per_seed"]} for f in a.paired)
+        seeds = sorted(set(A) & set(B))
+        out = {"seeds": len(seeds)}
+        for k in ("force_rmse_meas_n", "force_rmse_n", "force_overshoot_n", "pos_rmse_mm", "pos_std_mm"):
+            d = np.array([B[s][k] - A[s][k] for s in seeds])
+            out[k] = {"a_mean": float(np.mean([A[s][k] for s in seeds])), "b_mean": float(np.mean([B[s][k] for s in seeds])),
+                      "diff_mean": float(d.mean()), "diff_std": float(d.std()), "below": int(np.sum(d < 0))}
+        print(json.dumps(out, indent=1))
+        return
     if a.combine:
         rows = [r for f in a.combine for r in json.loads(Path(f).read_text())["per_seed"]]
         srcs = tuple(s for s in ("ft", "tactile", "fused") if any(r["force_source"] == s for r in rows))
@@ -41,7 +57,7 @@ def main() -> None:
         print(table_markdown(summary))
         print(json.dumps(jsonable({s: summary[s] for s in srcs})))
         by = {(r["force_source"], r["seed"]): r for r in rows}
-        for k in ("force_rmse_n", "pos_rmse_mm", "pos_std_mm"):
+        for k in ("force_rmse_meas_n", "force_rmse_n", "pos_rmse_mm", "pos_std_mm"):
             for x, y in (("fused", "ft"), ("fused", "tactile"), ("tactile", "ft")):
                 if x in srcs and y in srcs:
                     d = np.array([by[x, s][k] - by[y, s][k] for s in sorted(common)])
@@ -49,7 +65,8 @@ def main() -> None:
                           f"seeds below)")
         return
     cfg = scenario_config("push", EXPERIMENT_LAYER, {"realism": {"profile": a.realism},
-                                                     "onboard": {"tactile": {"force_model": a.force_model}}})
+                                                     "onboard": {"tactile": {"force_model": a.force_model}}},
+                          json.loads(a.layer))
     est = load_force_estimator(a.force_model)
     rows = []
     for seed in range(a.seeds):  # written after every flight: a run cut short keeps its seeds

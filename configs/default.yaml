@@ -143,7 +143,13 @@ realism:
   timing:
     mocap_dropout: 0.005  # Probability that a motion-capture fix is lost (marker occlusion; OptiTrack tracking in a clear volume loses well under 1 %).
     mocap_jitter_s: 0.002  # Extra motion-capture latency, uniform in [0, this] [s] in whole physics ticks, order kept (network and host scheduling).
+    controller_jitter_s: 0.001  # The controller's command reaches the ESCs late by a uniform draw in [0, this] [s] each period (an onboard computer's scheduling; it must stay below one controller period).
     esc_steps: 2000  # ESC command resolution over the speed range (DShot: 2000 throttle steps; 0: not quantised).
+  rod:
+    compliant: false  # Bend the rod (two hinges at the F/T point, about the rod's transverse axes); false: welded. Off in the lab: the bending itself does not change a push (docs/realism.md), while the hinges make MuJoCo's pad contact, whose softness scales with the mass behind it, creep along the wall.
+    modulus_gpa: 100.0  # Young's modulus of the tube along its axis [GPa] (roll-wrapped carbon tubes: 70-135 GPa).
+    wall_m: 0.001  # Tube wall thickness [m] (the 20 mm tube's 65 g with fittings: about 1 mm of carbon at 1600 kg/m^3).
+    damping_ratio: 0.02  # Damping of the first bending mode, fraction of critical (carbon laminates 0.5-2 %, plus the joints').
 faults: []  # Faults of the simulated world and sensors, each with its trigger, start and duration (sim/faults.py); none by default.
 onboard:
   rate_hz: 300  # Controller rate [Hz]: a 10x margin over the 20 ms motor lag and the closed-loop bandwidth; the simulation's physics rate must be a multiple of it.
@@ -197,6 +203,7 @@ onboard:
     touch_speed_m_s: 0.01  # Speed of the last touch_zone_m of the approach [m/s]. The touch stops the vehicle's momentum along the normal within a few ms, and the spike grows with the speed: on a stiff wall 15.8 N at 0.05 m/s, 14.5 N at 0.02 (docs/safety.md).
     force_time_s: 12.0  # Duration of force control [s] (paper: at least 10 s).
     max_force_n: 15.0  # Supervisor limit on the measured push [N]: 3 F_ref.
+    max_force_hold_s: 0.0  # A push above max_force_n must last this long before the mission retreats [s]; 0: the first reading above it. An impact's transient lasts milliseconds (the gel's 4 ms contact time constant); the lab profile's experiments hold 0.02 s (sim/realism.py EXPERIMENT_LAYER).
     contact_loss_s: 0.5  # Contact lost for longer than this during force control aborts [s] (15 frames at 30 Hz).
     hover_s: 1.0  # Hold before the approach and after the retreat [s].
   supervisor:

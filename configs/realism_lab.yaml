@@ -38,7 +38,15 @@ realism:  # How real the simulated plant is (sim/realism.py)
   timing:
     mocap_dropout: 0.005  # Probability that a motion-capture fix is lost (marker occlusion; OptiTrack tracking in a clear volume loses well under 1 %).
     mocap_jitter_s: 0.002  # Extra motion-capture latency, uniform in [0, this] [s] in whole physics ticks, order kept (network and host scheduling).
+    controller_jitter_s: 0.001  # The controller's command reaches the ESCs late by a uniform draw in [0, this] [s] each period (an onboard computer's scheduling; an engineering estimate; below one 3.3 ms period).
     esc_steps: 2000  # ESC command resolution over the speed range (DShot: 2000 throttle steps; 0: not quantised).
+  rod:
+    compliant: false  # Bend the rod (two spring hinges at the F/T point, a cantilever's tip stiffness 3EI/L^3)? Off: the bending does not change a push, the hinges make MuJoCo's mass-scaled pad contact creep (docs/realism.md).
+    modulus_gpa: 100.0  # Young's modulus of the carbon tube along its axis [GPa] (roll-wrapped carbon tubes: 70-135 GPa).
+    wall_m: 0.001  # Tube wall [m] (the 20 mm tube's 65 g with fittings: about 1 mm of carbon at 1600 kg/m^3).
+    damping_ratio: 0.02  # First bending mode's damping, fraction of critical (carbon laminates 0.5-2 %, plus the joints').
 onboard:
+  mission:
+    max_force_hold_s: 0.02  # Retuned for the lab plant, every force source alike: a push above the 15 N limit must last 20 ms before the mission retreats (an impact's transient lasts a few ms; sim/realism.py EXPERIMENT_LAYER).
   supervisor:
     residual_max_n: 8.0  # Retuned for the lab plant, every force source alike: the wall's unsteady wash reaches 3 N within a push; 8 N is one rotor's hover thrust and a margin (sim/realism.py EXPERIMENT_LAYER).

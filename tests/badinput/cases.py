@@ -550,6 +550,9 @@ cfg("cfg-realism-turbulence-storm", "realism: {air: {sigma_w_mps: 12}}\n", needl
 cfg("cfg-realism-thrust-noise", "realism: {rotors: {thrust_noise_frac: 0.5}}\n", needles=("thrust_noise_frac",))
 cfg("cfg-realism-wall-nan", "realism: {wall: {unsteady: .nan}}\n", needles=("unsteady",))
 cfg("cfg-realism-dropout", "realism: {timing: {mocap_dropout: 1.5}}\n", needles=("mocap_dropout",))
+cfg("cfg-realism-rod-modulus", "realism: {rod: {modulus_gpa: 5}}\n", needles=("modulus_gpa", "20"))
+cfg("cfg-realism-controller-jitter-over-a-period", "realism: {profile: lab, timing: {controller_jitter_s: 0.005}}\n",
+    "fly", "hover", needles=("controller_jitter_s", "controller period"))
 case("bench-only-unknown", "bench", "--only", "warp", needles=("warp",))
 case("bench-repeat-zero", "bench", "--only", "allocation", "--repeat", "0", needles=("--repeat",))
 case("bench-repeat-negative", "bench", "--only", "allocation", "--repeat", "-5", needles=("--repeat",))

@@ -93,6 +93,16 @@ def test_the_push_limit_holds_on_every_source_and_an_unexplained_force_retreats(
     assert "biased state estimate" in s.abort_reason
 
 
+def test_a_push_limit_with_a_hold_lets_an_impact_transient_pass_but_not_an_over_push():
+    s = Supervisor(SupervisorConfig(), "fused", 15.0, 4.7, contact=True, dt=DT, max_push_hold_s=0.02)
+    for k in range(4):  # 10 ms above the limit (an impact), then back at F_ref
+        _tick(s, k * DT, pushes={"ft": 16.0 if k < 3 else 5.0, "tactile": 5.2, "fused": 9.0})
+    assert not s.abort_reason
+    for k in range(10, 20):  # then 16 N for 33 ms
+        _tick(s, k * DT, pushes={"ft": 16.0, "tactile": 5.2, "fused": 9.0})
+    assert "ft push 16.0 N above the limit 15.0 N for 0.020 s" in s.abort_reason
+
+
 def test_a_lost_contact_is_logged_once_per_loss_and_the_ft_sees_it_first():
     s = _sup()
     states = []

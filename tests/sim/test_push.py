@@ -63,6 +63,19 @@ def _state(p):
     return VehicleState(0.0, np.asarray(p, float), np.eye(3), np.zeros(3), np.zeros(3))
 
 
+def test_the_mission_push_limit_can_hold_through_an_impact_transient():
+    R_wall = np.eye(3)[:, [1, 2, 0]]
+    m = PushMission(MissionConfig(max_force_hold_s=0.02), TrajectoryConfig(), np.array([0, 0, 0.25]),
+                    np.array([2.0, 0, 1.5]), R_wall, np.array([0.73, 0, 0]), 0.25)
+    m.update(100.0, _state(m.hover_p), False, 0.0)
+    m.update(101.0, _state(m.hover_p), True, 3.0)
+    for t, push in ((101.100, 18.0), (101.110, 17.0), (101.115, 5.0), (101.200, 16.0), (101.215, 16.0)):
+        m.update(t, _state(m.hover_p), True, push)
+    assert m.phase == Phase.FORCE  # 15 ms above the limit twice
+    m.update(101.221, _state(m.hover_p), True, 16.0)
+    assert m.phase == Phase.RETREAT and m.abort_reason == "push 16.0 N above the limit 15.0 N for 0.021 s"
+
+
 def test_supervisor_aborts_on_excess_force_nan_and_contact_loss():
     m = _mission()
     m.update(100.0, _state(m.hover_p), False, 0.0)  # takeoff done -> approach

@@ -130,3 +130,45 @@ def test_the_shipped_lab_config_is_what_the_experiments_fly():
 
     root = Path(__file__).resolve().parents[2]
     assert load_config(root / "configs" / "realism_lab.yaml") == build_config(EXPERIMENT_LAYER)
+
+
+def test_controller_jitter_delays_commands_within_a_period_and_is_refused_beyond_it():
+    p = _plant(LAB)
+    d = np.array([p.realism.command_delay() for _ in range(2000)])
+    jitter = Config().realism.timing.controller_jitter_s
+    assert d.min() >= 0.0 and d.max() <= jitter and abs(d.mean() - jitter / 2) < 0.05 * jitter
+    with pytest.raises(ValueError, match="controller_jitter_s 0.004 s must be less than one controller period"):
+        _plant({"realism": {"profile": "lab", "timing": {"controller_jitter_s": 0.004}}})
+
+
+def test_the_lab_rod_bends_with_the_cantilever_stiffness_and_rings_near_40_hz():
+    """A 20 mm x 1 mm carbon tube, 0.55 m, E = 100 GPa: 3EI/L = 1.47e3 N m/rad at the base."""
+    from aerotact.sim.realism import rod_bending
+    from aerotact.world.world import World
+
+    bent = {"realism": {"profile": "lab", "rod": {"compliant": True}}}
+    cfg = build_config(bent)
+    vm = VehicleModel.from_config(cfg.vehicle)
+    k, c = rod_bending(cfg.realism, vm)
+    I = math.pi / 64 * (0.02**4 - 0.018**4)
+    assert k == pytest.approx(3 * 100e9 * I / 0.55, rel=1e-12)
+    assert rod_bending(Config().realism, vm) is None
+    assert rod_bending(build_config(LAB).realism, vm) is None  # welded in the lab by default
+    assert _plant(bent).world.model.nq == 9 and _plant(LAB).world.model.nq == 7 == _plant({}).world.model.nq
+    # in free fall nothing loads the rod: a kick rings at its first bending mode and decays
+    w = World(cfg.world, cfg.vehicle, (0.0, 0.0, 50.0), np.eye(3), (k, c))
+    j = w.model.joint("rod_bend_y").qposadr[0]
+    w.data.qvel[w.model.joint("rod_bend_y").dofadr[0]] = 0.2
+    q = []
+    for _ in range(600):  # 0.5 s
+        w.step()
+        q.append(w.data.qpos[j])
+    q = np.array(q)
+    ups = np.flatnonzero((q[:-1] < 0) & (q[1:] >= 0))
+    f = (len(ups) - 1) / ((ups[-1] - ups[0]) * w.dt)
+    assert 30.0 < f < 50.0
+    assert np.abs(q[-60:]).max() < np.abs(q[:60]).max()  # damped
+    thin = build_config({"realism": {"profile": "lab", "rod": {"compliant": True, "wall_m": 0.004}},
+                         "vehicle": {"manipulator": {"rod_diameter_m": 0.008}}})
+    with pytest.raises(ValueError, match="wall_m 0.004 m must be less than the tube's radius"):
+        rod_bending(thin.realism, VehicleModel.from_config(thin.vehicle))

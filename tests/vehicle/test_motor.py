@@ -34,3 +34,31 @@ def test_out_of_range_thrust_is_an_error_not_clipped():
         mot.command_thrusts(np.full(6, VM.thrust_max_n * 1.5))
     with pytest.raises(ValueError, match="finite"):
         mot.command_thrusts(np.array([np.nan, 1, 1, 1, 1, 1]))
+
+
+def test_a_late_command_leaves_the_rotors_on_the_previous_one_until_it_arrives():
+    """Controller-period jitter: the same exponential, switched at the command's arrival."""
+    dt, n, delay = 1.0 / 1200, 4, 0.0017
+    tau = VM.config.rotors.motor_tau_s
+    mot = MotorModel(VM, omega0=np.full(6, 400.0))
+    mot.command_thrusts(np.full(6, 6.0))
+    mot.advance(n, dt)
+    w0 = mot.omega.copy()
+    w_prev = mot.omega_cmd.copy()
+    mot.command_thrusts(np.full(6, 9.0))
+    late = mot.advance(n, dt, delay)
+    t = np.arange(n) * dt
+    w_old = w_prev + (w0 - w_prev) * np.exp(-t[:, None] / tau)
+    before = t < delay  # ticks 0..2 start before the command arrives
+    np.testing.assert_allclose(late[before], VM.config.rotors.k_f * w_old[before] ** 2, rtol=1e-12)
+    # the speed at the period's end: the old command's exponential for `delay`, the new one after
+    w_d = w_prev + (w0 - w_prev) * math.exp(-delay / tau)
+    w_end = mot.omega_cmd + (w_d - mot.omega_cmd) * math.exp(-(n * dt - delay) / tau)
+    np.testing.assert_allclose(mot.omega, w_end, rtol=1e-12)
+    # no delay is the undelayed period, bit for bit
+    a, b = MotorModel(VM, omega0=np.full(6, 400.0)), MotorModel(VM, omega0=np.full(6, 400.0))
+    a.command_thrusts(np.full(6, 9.0))
+    b.command_thrusts(np.full(6, 9.0))
+    assert np.array_equal(a.advance(n, dt), b.advance(n, dt, 0.0))
+    with pytest.raises(ValueError, match="one command period"):
+        mot.advance(n, dt, n * dt)

@@ -6,7 +6,7 @@ landing.
 
 Phases (``Phase``): TAKEOFF, APPROACH, FORCE, RETREAT, LAND, DONE, TRANSIT. The contact event
 (from tactile contact detection) ends APPROACH; FORCE ends after ``force_time_s``. The supervisor
-aborts to RETREAT when the measured push exceeds ``max_force_n``, when contact is lost for
+aborts to RETREAT when the measured push exceeds ``max_force_n`` (for ``max_force_hold_s``), when contact is lost for
 longer than ``contact_loss_s`` during FORCE, or when the force estimate is not finite; the
 reason is kept in ``abort_reason``.
 """
@@ -63,6 +63,10 @@ class MissionConfig(BlockConfig):
                                    "(docs/safety.md).")
     force_time_s: float = Field(12.0, gt=0, description="Duration of force control [s] (paper: at least 10 s).")
     max_force_n: float = Field(15.0, gt=0, description="Supervisor limit on the measured push [N]: 3 F_ref.")
+    max_force_hold_s: float = Field(0.0, ge=0, le=0.5, description="A push above max_force_n must last this long "
+                                    "before the mission retreats [s]; 0: the first reading above it. An impact's "
+                                    "transient lasts milliseconds (the gel's 4 ms contact time constant); the "
+                                    "lab profile's experiments hold 0.02 s (sim/realism.py EXPERIMENT_LAYER).")
     contact_loss_s: float = Field(0.5, gt=0, description="Contact lost for longer than this during force "
                                   "control aborts [s] (15 frames at 30 Hz).")
     hover_s: float = Field(1.0, ge=0, description="Hold before the approach and after the retreat [s].")
@@ -135,6 +139,7 @@ class PushMission:
         self.t_force_end = math.nan
         self._hold_p = None
         self._lost_since = math.nan
+        self._over_since = math.nan
         self._touch_pending = False
         lift = np.array([self.start_p[0], self.start_p[1], self.hover_p[2]])
         self.traj = Trajectory(
@@ -252,7 +257,13 @@ class PushMission:
             if not math.isfinite(push_n):
                 self.abort(t, "force estimate not finite")
             elif push_n > c.max_force_n:
-                self.abort(t, f"push {push_n:.1f} N above the limit {c.max_force_n} N")
+                if math.isnan(self._over_since):
+                    self._over_since = t
+                if t - self._over_since >= c.max_force_hold_s:
+                    self.abort(t, f"push {push_n:.1f} N above the limit {c.max_force_n} N"
+                               + (f" for {t - self._over_since:.3f} s" if c.max_force_hold_s else ""))
+            else:
+                self._over_since = math.nan
         if self.phase in (Phase.TAKEOFF, Phase.TRANSIT) and t >= self.traj.end_time:
             # Approach: straight along the normal, slowly, then slower for the touch, aiming a
             # little past the face.

@@ -147,7 +147,7 @@ class OnboardStack:
             # mission + supervisor
             self.mission = self._push_mission(c, vehicle, start, plan)
         self.supervisor = Supervisor(c.supervisor, c.force_source, c.mission.max_force_n, vehicle.mass_kg,
-                                     contact=plan is not None, dt=self.dt)
+                                     contact=plan is not None, dt=self.dt, max_push_hold_s=c.mission.max_force_hold_s)
         # hybrid motion-force control -> allocation
         body = RigidBodyModel(vehicle.mass_kg, vehicle.inertia_kgm2, c.gravity_m_s2)
         self.control = HybridController(body, GeometricController(body, c.motion, self.dt), ForceLaw(c.force),

@@ -127,6 +127,8 @@ class Supervisor:
         The configured source (``ft``, ``tactile``, ``fused``).
     max_push_n : float
         The push limit [N] (``onboard.mission.max_force_n``).
+    max_push_hold_s : float
+        How long a push must stay above it [s] (``onboard.mission.max_force_hold_s``; 0: at once).
     mass_kg : float
         The vehicle's mass (for the unexplained-force residual).
     contact : bool
@@ -134,11 +136,13 @@ class Supervisor:
     """
 
     def __init__(self, config: SupervisorConfig, force_source: str, max_push_n: float, mass_kg: float,
-                 contact: bool, dt: float):
+                 contact: bool, dt: float, max_push_hold_s: float = 0.0):
         """``dt``: the controller period [s]."""
         self.config = config
         self.source = force_source
         self.max_push_n = float(max_push_n)
+        self.max_push_hold_s = float(max_push_hold_s)
+        self._over_since: dict[str, float] = {}
         self.m = float(mass_kg)
         self.contact = contact
         self.dt = float(dt)
@@ -262,7 +266,12 @@ class Supervisor:
                 healthy = src == "fused" and not self.unhealthy.keys() & {"ft", "tactile"} or src in ("ft", "tactile") \
                     and src not in self.unhealthy
                 if healthy and push > self.max_push_n and not self.abort_reason:
-                    self._fault(t, "push", f"{src} push {push:.1f} N above the limit {self.max_push_n} N")
+                    since = self._over_since.setdefault(src, t)
+                    if t - since >= self.max_push_hold_s:
+                        held = f" for {t - since:.3f} s" if self.max_push_hold_s else ""
+                        self._fault(t, "push", f"{src} push {push:.1f} N above the limit {self.max_push_n} N{held}")
+                else:
+                    self._over_since.pop(src, None)
         if imu_accel_B is not None and airborne:
             # unexplained force: m f_imu = F_rotors + F_contact + F_other (gravity is not in f_imu)
             r = self.m * imu_accel_B - commanded_force_B - contact_force_B

@@ -45,7 +45,7 @@ from aerotact.sensors.imu import Imu
 from aerotact.sensors.mocap import MotionCapture
 from aerotact.sim.disturbances import Wind
 from aerotact.sim.faults import FaultInjector
-from aerotact.sim.realism import PlantRealism
+from aerotact.sim.realism import PlantRealism, rod_bending
 from aerotact.types import (
     AttitudeThrustCommand,
     BaseWrench,
@@ -168,7 +168,8 @@ class SimPlant:
         seeds = np.random.SeedSequence(seed).spawn(6)
         rng_mocap, rng_imu, rng_ft, rng_wind, rng_cam = (np.random.default_rng(s) for s in seeds[:5])
         self.vehicle = vm = VehicleModel.from_config(cfg.vehicle)
-        self.world = World(cfg.world, cfg.vehicle, tuple(np.asarray(start_p, dtype=float)), start_R)
+        self.world = World(cfg.world, cfg.vehicle, tuple(np.asarray(start_p, dtype=float)), start_R,
+                           rod_bending(cfg.realism, vm))
         g = cfg.world.gravity_m_s2
         self._alloc = Allocator(vm)
         omega0 = self._alloc.speeds(self._alloc.hover_thrusts(start_R, g)) if airborne else None
@@ -262,8 +263,12 @@ class SimPlant:
             raise ValueError(f"rotor thrust command at t={cmd.t} s must be {n} finite thrusts [N], got "
                              f"{np.asarray(thrusts).tolist()}")
         real = self.realism
-        self.motors.command_thrusts(thrusts if real is None else real.quantise(thrusts))
-        self._profile = self.motors.advance(self.command_divisor, self.dt)
+        if real is None:
+            self.motors.command_thrusts(thrusts)
+            self._profile = self.motors.advance(self.command_divisor, self.dt)
+        else:
+            self.motors.command_thrusts(real.quantise(thrusts))
+            self._profile = self.motors.advance(self.command_divisor, self.dt, real.command_delay())
         self._j = 0
         if self.faults:
             self.faults.update(cmd.t, self.world)

@@ -13,7 +13,9 @@
     drag (``sim.aero``); the ideal profile's Ornstein-Uhlenbeck gust is not used;
   - rotors (``sim.aero``): thrust fluctuation, battery sag;
   - the wall (``sim.aero``): the rotor wash's suction and unsteadiness near the wall;
-  - timing: motion-capture dropouts and latency jitter, ESC command quantisation.
+  - the rod (``rod_bending``): the carbon tube bends between the F/T sensor and the pad;
+  - timing: motion-capture dropouts and latency jitter, controller-period jitter (each
+    command reaches the ESCs late by a random fraction of a period), ESC command quantisation.
 
 Every magnitude with its source or its fit: docs/realism.md and configs/realism_lab.yaml.
 
@@ -35,7 +37,8 @@ from aerotact.sim.turbulence import DrydenConfig
 from aerotact.types import MocapSample
 from aerotact.vehicle.tolerances import ToleranceConfig
 
-__all__ = ["PROFILES", "EXPERIMENT_LAYER", "RealismConfig", "TimingConfig", "PlantRealism"]
+__all__ = ["PROFILES", "EXPERIMENT_LAYER", "RealismConfig", "TimingConfig", "RodConfig", "rod_bending",
+           "PlantRealism"]
 
 PROFILES: dict[str, str] = {
     "ideal": "the vehicle is its model; no air, no wall aerodynamics, ideal timing (today's numbers)",
@@ -50,8 +53,12 @@ PROFILES: dict[str, str] = {
 # thrust) within a push; 8 N is one rotor's whole hover thrust (7.3 N) and a margin, so in the
 # lab this monitor catches a rotor that stops, not one that weakens (docs/realism.md). In an ideal
 # flight without faults the residual never comes near 3 N, so `--realism ideal` still gives
-# the ideal numbers.
-EXPERIMENT_LAYER = {"realism": {"profile": "lab"}, "onboard": {"supervisor": {"residual_max_n": 8.0}}}
+# the ideal numbers. The push limit must hold for 20 ms before the mission retreats: in the lab
+# the wall's wash knocks the vehicle off a touch and it comes back faster than the touch speed,
+# and the impact's transient (a few ms, the gel's 4 ms contact time constant) reaches the 15 N
+# limit on the F/T while the push in force control stays near F_ref (docs/realism.md).
+EXPERIMENT_LAYER = {"realism": {"profile": "lab"},
+                    "onboard": {"supervisor": {"residual_max_n": 8.0}, "mission": {"max_force_hold_s": 0.02}}}
 
 
 class TimingConfig(BlockConfig):
@@ -61,8 +68,54 @@ class TimingConfig(BlockConfig):
                                  "(marker occlusion; OptiTrack tracking in a clear volume loses well under 1 %).")
     mocap_jitter_s: float = Field(0.002, ge=0, le=0.05, description="Extra motion-capture latency, uniform in "
                                   "[0, this] [s] in whole physics ticks, order kept (network and host scheduling).")
+    controller_jitter_s: float = Field(0.001, ge=0, le=0.01, description="The controller's command reaches the "
+                                       "ESCs late by a uniform draw in [0, this] [s] each period (an onboard "
+                                       "computer's scheduling; it must stay below one controller period).")
     esc_steps: int = Field(2000, ge=0, le=65536, description="ESC command resolution over the speed range (DShot: "
                            "2000 throttle steps; 0: not quantised).")
+
+
+class RodConfig(BlockConfig):
+    """The rod's bending between the F/T sensor and the pad (lab profile): the carbon tube as a
+    cantilever, lumped into two hinges at the F/T point with its tip stiffness."""
+
+    compliant: bool = Field(False, description="Bend the rod (two hinges at the F/T point, about the rod's "
+                            "transverse axes); false: welded. Off in the lab: the bending itself does not change "
+                            "a push (docs/realism.md), while the hinges make MuJoCo's pad contact, whose softness "
+                            "scales with the mass behind it, creep along the wall.")
+    modulus_gpa: float = Field(100.0, ge=20.0, le=300.0, description="Young's modulus of the tube along its axis "
+                               "[GPa] (roll-wrapped carbon tubes: 70-135 GPa).")
+    wall_m: float = Field(0.001, gt=0.0, le=0.005, description="Tube wall thickness [m] (the 20 mm tube's 65 g with "
+                          "fittings: about 1 mm of carbon at 1600 kg/m^3).")
+    damping_ratio: float = Field(0.02, ge=0.0, le=0.2, description="Damping of the first bending mode, fraction of "
+                                 "critical (carbon laminates 0.5-2 %, plus the joints').")
+
+
+def rod_bending(realism: RealismConfig, vehicle) -> tuple[float, float] | None:
+    """Hinge stiffness [N m/rad] and damping [N m s/rad] that give the rod of ``vehicle``
+    (a ``VehicleModel``) its cantilever tip stiffness ``3 E I / L^3``, or None for a welded rod.
+
+    Lumped at the base, a hinge of stiffness ``k`` moves the tip ``F L^2 / k``; a cantilever
+    ``F L^3 / (3 E I)``: so ``k = 3 E I / L``. The damping is ``2 zeta sqrt(k J)`` with ``J``
+    the rod and GelSight's inertia about the F/T point.
+    """
+    rc = realism.rod
+    if realism.profile == "ideal" or not rc.compliant:
+        return None
+    mc = vehicle.config.manipulator
+    D, L = mc.rod_diameter_m, mc.rod_length_m
+    if not 2 * rc.wall_m < D:
+        raise ValueError(f"realism.rod.wall_m {rc.wall_m} m must be less than the tube's radius "
+                         f"({D / 2} m, vehicle.manipulator.rod_diameter_m)")
+    d = D - 2 * rc.wall_m
+    I = math.pi / 64 * (D**4 - d**4)
+    k = 3 * rc.modulus_gpa * 1e9 * I / L
+    J = 0.0
+    for part in vehicle.parts:
+        if part.name in ("rod", "gelsight"):
+            r = part.center_m - vehicle.ft_pos_m
+            J += part.mass_kg * float(r @ r) + float(part.inertia_kgm2[1])
+    return k, 2 * rc.damping_ratio * math.sqrt(k * J)
 
 
 class RealismConfig(BlockConfig):
@@ -76,6 +129,7 @@ class RealismConfig(BlockConfig):
     rotors: RotorAeroConfig = Field(default_factory=RotorAeroConfig)
     wall: WallEffectConfig = Field(default_factory=WallEffectConfig)
     timing: TimingConfig = Field(default_factory=TimingConfig)
+    rod: RodConfig = Field(default_factory=RodConfig)
 
     @field_validator("profile")
     @classmethod
@@ -105,7 +159,8 @@ class PlantRealism:
         rc = cfg.realism
         vm = plant.vehicle
         n = vm.n_rotors
-        r_model, r_air, r_rotor, r_wall, r_time = (np.random.default_rng(s) for s in seed.spawn(5))
+        # a new term takes a new child (spawn keeps the earlier children as they were)
+        r_model, r_air, r_rotor, r_wall, r_time, r_ctrl = (np.random.default_rng(s) for s in seed.spawn(6))
         self.config = rc
         self.error = draw_model_error(rc.tolerances, n, r_model)
         apply_model_error(plant.world, vm, self.error)
@@ -135,6 +190,11 @@ class PlantRealism:
         self._held: collections.deque = collections.deque()
         self._timing_on = bool(rc.timing.mocap_dropout or self._jitter_ticks)
         self._last_release = -math.inf
+        self._jitter_s = rc.timing.controller_jitter_s
+        if self._jitter_s >= dt_cmd:
+            raise ValueError(f"realism.timing.controller_jitter_s {self._jitter_s} s must be less than one controller "
+                             f"period ({dt_cmd:.6g} s at onboard.rate_hz={cfg.onboard.rate_hz})")
+        self._rng_ctrl = r_ctrl
 
     # ------------------------------------------------------------------ commands and rotors
 
@@ -145,6 +205,10 @@ class PlantRealism:
         w = np.sqrt(np.maximum(thrusts, 0.0) / self._k_f)
         w = np.minimum(np.maximum(np.round(w / self._w_step) * self._w_step, self._w_lim[0]), self._w_lim[1])
         return self._k_f * w * w
+
+    def command_delay(self) -> float:
+        """How late this period's command reaches the ESCs [s] (controller-period jitter)."""
+        return float(self._rng_ctrl.uniform(0.0, self._jitter_s)) if self._jitter_s else 0.0
 
     def thrust_factors(self, t: float) -> np.ndarray:
         """Per-rotor factor on the model's thrust over the next command period: the rotor's

@@ -2,7 +2,9 @@
 
 ``dw/dt = (w_cmd - w) / tau``. Between two controller updates the command is constant, so the
 speed follows the exact exponential ``w_k = w_cmd + (w_0 - w_cmd) exp(-k dt / tau)``; we
-evaluate it for all physics substeps of one control period at once. The drag torque about each
+evaluate it for all physics substeps of one control period at once. A command that reaches the
+ESCs late (``advance(..., delay_s)``, the lab's controller-period jitter) leaves the rotors
+following the previous command until then, on the same exponential. The drag torque about each
 thrust axis, ``-k_m s_i T_i``, is applied by the world (its actuator gear), from the thrust.
 """
 
@@ -38,6 +40,7 @@ class MotorModel:
         if self.omega.shape != (n,):
             raise ValueError(f"omega0 must have shape ({n},), got {self.omega.shape}")
         self.omega_cmd = self.omega.copy()
+        self._omega_cmd_prev = self.omega_cmd
         self._decay_cache: dict[tuple[int, float], np.ndarray] = {}
 
     def command_thrusts(self, thrusts: np.ndarray) -> None:
@@ -59,11 +62,18 @@ class MotorModel:
             )
         if w_lo < self.omega_min or w_hi > self.omega_max:
             w = np.minimum(np.maximum(w, self.omega_min), self.omega_max)
+        self._omega_cmd_prev = self.omega_cmd
         self.omega_cmd = w
 
-    def advance(self, n_steps: int, dt: float) -> np.ndarray:
+    def advance(self, n_steps: int, dt: float, delay_s: float = 0.0) -> np.ndarray:
         """Advance ``n_steps`` physics steps of ``dt`` seconds; return the thrust applied during
-        each step, shape (n_steps, n) [N] (speed at the start of each step)."""
+        each step, shape (n_steps, n) [N] (speed at the start of each step).
+
+        ``delay_s`` [s], in [0, n_steps dt): the latest command takes effect this long into the
+        period; the rotors follow the previous one until then.
+        """
+        if delay_s:
+            return self._advance_late(n_steps, dt, delay_s)
         key = (n_steps, dt)
         decay = self._decay_cache.get(key)
         if decay is None:
@@ -71,6 +81,19 @@ class MotorModel:
             decay = np.exp(-np.arange(n_steps + 1)[:, None] * dt / self.tau_s)
             self._decay_cache[key] = decay
         w = self.omega_cmd + (self.omega - self.omega_cmd) * decay
+        self.omega = w[-1].copy()
+        ws = w[:-1]
+        return self.k_f * ws * ws
+
+    def _advance_late(self, n_steps: int, dt: float, delay_s: float) -> np.ndarray:
+        if not (0.0 < delay_s < n_steps * dt):
+            raise ValueError(f"command delay {delay_s!r} s must lie in [0, {n_steps * dt:.6g}) s (one command period)")
+        t = np.arange(n_steps + 1)[:, None] * dt
+        w_prev, w_cmd = self._omega_cmd_prev, self.omega_cmd
+        w_old = w_prev + (self.omega - w_prev) * np.exp(-t / self.tau_s)
+        w_d = w_prev + (self.omega - w_prev) * np.exp(-delay_s / self.tau_s)  # the speed when it arrives
+        w_new = w_cmd + (w_d - w_cmd) * np.exp(-np.maximum(t - delay_s, 0.0) / self.tau_s)
+        w = np.where(t < delay_s, w_old, w_new)
         self.omega = w[-1].copy()
         ws = w[:-1]
         return self.k_f * ws * ws

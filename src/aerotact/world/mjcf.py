@@ -57,6 +57,7 @@ def build_mjcf(
     world: WorldConfig | None = None,
     vehicle: VehicleConfig | None = None,
     spawn_pos: tuple[float, float, float] = (0.0, 0.0, 1.5),
+    rod_bending: tuple[float, float] | None = None,
 ) -> str:
     """Return the MJCF XML of the scene.
 
@@ -65,6 +66,9 @@ def build_mjcf(
     world, vehicle : configs (defaults when None)
     spawn_pos : (3,) tuple
         Initial CoM position in the world [m] (the free joint's reference position).
+    rod_bending : (stiffness [N m/rad], damping [N m s/rad]), optional
+        Two hinges at the F/T point about the rod's transverse axes (``sim.realism.rod_bending``);
+        None welds the rod.
     """
     world = world or WorldConfig()
     vm = VehicleModel.from_config(vehicle)
@@ -74,7 +78,7 @@ def build_mjcf(
         "  <worldbody>",
         *_floor(),
         *_wall(world.wall),
-        *_vehicle(vm, spawn_pos),
+        *_vehicle(vm, spawn_pos, rod_bending),
         "  </worldbody>",
         *_actuators(vm),
         *_sensors(),
@@ -153,7 +157,8 @@ def _panels(wall: WallConfig) -> list[str]:
     return lines
 
 
-def _vehicle(vm: VehicleModel, spawn_pos: tuple[float, float, float]) -> list[str]:
+def _vehicle(vm: VehicleModel, spawn_pos: tuple[float, float, float],
+             rod_bending: tuple[float, float] | None = None) -> list[str]:
     """The vehicle body on its free joint: airframe, landing gear, rotors, the F/T housing and
     the rod assembly."""
     parts = {p.name: p for p in vm.parts}
@@ -164,7 +169,7 @@ def _vehicle(vm: VehicleModel, spawn_pos: tuple[float, float, float]) -> list[st
         *_landing_gear(vm, parts["airframe"]),
         *_rotors(vm, parts["airframe"]),
         *_ft_housing(parts["ft_sensor"]),
-        *_rod_assembly(vm, parts["rod"], parts["gelsight"]),
+        *_rod_assembly(vm, parts["rod"], parts["gelsight"], rod_bending),
         "    </body>",
     ]
 
@@ -238,13 +243,19 @@ def _ft_housing(ft: Part) -> list[str]:
     ]
 
 
-def _rod_assembly(vm: VehicleModel, rod: Part, gs: Part) -> list[str]:
-    """The rod body, welded at the F/T sensing point: the ``ft`` site (frame E) at its origin,
-    the rod, and the GelSight body at its tip. Positions are relative to the F/T point."""
+def _rod_assembly(vm: VehicleModel, rod: Part, gs: Part, bending: tuple[float, float] | None = None) -> list[str]:
+    """The rod body at the F/T sensing point, welded or on two spring hinges (``bending``): the
+    ``ft`` site (frame E) at its origin, the rod, and the GelSight body at its tip. Positions
+    are relative to the F/T point. The F/T site sits on the rod's side of the hinges, so it
+    reads the whole wrench the vehicle passes to the rod, springs included."""
     mc = vm.config.manipulator
     rod_c = rod.center_m - vm.ft_pos_m
+    hinges = [] if bending is None else [
+        f'        <joint name="rod_bend_{a}" type="hinge" pos="0 0 0" axis="{ax}" stiffness="{bending[0]:.9g}" '
+        f'damping="{bending[1]:.9g}"/>' for a, ax in (("y", "0 1 0"), ("z", "0 0 1"))]
     return [
         f'      <body name="rod" pos="{_v(vm.ft_pos_m)}">',
+        *hinges,
         f'        <site name="ft" pos="0 0 0" quat="{_q(vm.R_B_E)}" size="0.012"/>',
         (
             f'        <inertial pos="{_v(rod_c)}" mass="{rod.mass_kg:.9g}" '

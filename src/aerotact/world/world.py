@@ -39,6 +39,8 @@ class World:
         Initial CoM position [m].
     spawn_R : (3, 3) ndarray, optional
         Initial attitude ``R_W_B`` (identity when None).
+    rod_bending : (stiffness [N m/rad], damping [N m s/rad]), optional
+        The rod on two spring hinges at the F/T point (``sim.realism.rod_bending``); welded when None.
     """
 
     def __init__(
@@ -47,13 +49,14 @@ class World:
         vehicle: VehicleConfig | None = None,
         spawn_pos: tuple[float, float, float] = (0.0, 0.0, 1.5),
         spawn_R: np.ndarray | None = None,
+        rod_bending: tuple[float, float] | None = None,
     ):
         self.config = world or WorldConfig()
         self.vehicle = VehicleModel.from_config(vehicle)
         sp = np.asarray(spawn_pos, dtype=float)
         if sp.shape != (3,) or not np.all(np.isfinite(sp)):
             raise ValueError(f"spawn_pos must be a finite 3-vector, got {spawn_pos!r}")
-        self.xml = build_mjcf(self.config, self.vehicle.config, tuple(sp))
+        self.xml = build_mjcf(self.config, self.vehicle.config, tuple(sp), rod_bending)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         m = self.model
