@@ -16,8 +16,9 @@ TOY = DemoProfile("toy", force_train=150, force_test=50, texture_per_class=12, t
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     root = tmp_path_factory.mktemp("demo")
-    # the ideal plant, the demo's default (docs/realism.md: the lab tour does not finish yet)
-    metrics = run_demo(TOY, root / "out", cache_dir=root / "cache")
+    # the ideal plant: these tests check the demo's outputs, and the toy tour's tiny models reach all its
+    # contacts there (the lab plant, the demo's default, is measured in docs/realism.md)
+    metrics = run_demo(TOY, root / "out", cache_dir=root / "cache", layers=[{"realism": {"profile": "ideal"}}])
     return root, metrics
 
 

@@ -370,9 +370,8 @@ def run_demo(
         Flight processes (default: one per core, at most 2; 1 with ``live``).
     layers : list of dict, optional
         Configuration layers (a user's file, partial nested dicts) for the flights: over the
-        profile's timing, under the models the demo builds. The plant is ``ideal`` unless they say
-        ``realism: {profile: lab}`` (``--realism lab``; docs/realism.md says why the demo does not
-        fly the lab by default yet).
+        profile's timing and the lab realism profile (``sim.realism.EXPERIMENT_LAYER``), under the
+        models the demo builds; ``realism: {profile: ideal}`` (``--realism ideal``) flies the ideal plant.
     executor : str
         Where the flights and the dataset chunks run (``aerotact.executor``): ``local`` (a
         process pool on this machine, the default) or ``ray`` (a local Ray runtime of
@@ -389,9 +388,7 @@ def run_demo(
         raise ValueError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
     prof = PROFILES[profile] if isinstance(profile, str) else profile
     progress = progress or Progress()
-    layers = list(layers or [])
-    if any((layer or {}).get("realism", {}).get("profile") == "lab" for layer in layers):
-        layers = [EXPERIMENT_LAYER, *layers]  # the lab's supervisor settings under the user's
+    layers = [EXPERIMENT_LAYER, *(layers or [])]  # the lab plant unless the layers say otherwise
     # the user's settings are checked before anything is built (a bad field fails in seconds, not
     # after the datasets and models)
     build_config(*layers)

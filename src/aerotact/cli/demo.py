@@ -64,9 +64,9 @@ def demo(
     live_port: int = LivePortOpt,
     pace: Optional[float] = PaceOpt,
     config: Optional[Path] = ConfigOpt,
-    realism: Optional[str] = typer.Option(None, "--realism", help="How real the simulated plant is: ideal (the "
-                                          "default) | lab (model error, Dryden air, rotor and wall aerodynamics, "
-                                          "timing; docs/realism.md). Sets realism.profile."),
+    realism: Optional[str] = typer.Option(None, "--realism", help="How real the simulated plant is: lab (the "
+                                          "default: model error, Dryden air, rotor and wall aerodynamics, timing; "
+                                          "docs/realism.md) | ideal. Sets realism.profile."),
     as_json: bool = typer.Option(False, "--json", help="Print metrics.json on stdout."),
 ) -> None:
     """The whole paper in simulation: calibrate the force estimator, train the texture model,
