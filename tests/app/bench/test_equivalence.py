@@ -1,5 +1,8 @@
-"""The speed-ups of docs/performance.md change no result: each optimised path against the
-straightforward formulation it replaced, bit for bit."""
+"""The speed-ups of docs/performance.md: each optimised path against the straightforward
+formulation it replaced, bit for bit where the speed-up kept every bit, and to the rounding
+level where the compiled passes compute with their own transcendentals, sums in another order,
+or exact interpolation weights (issue 18's second step; the flights' statistics over 10 seeds
+are in docs/performance.md)."""
 
 import cv2
 import numpy as np
@@ -56,6 +59,8 @@ def _normal_fields_full_frame(model: GelContactModel, t, force, centre_mm, d_m, 
 def test_contact_fields_on_the_disc_box_equal_the_full_frame(cfg_kw):
     cfg = GelSightConfig(**cfg_kw)
     model = GelContactModel(cfg)
+    fused = GelContactModel(cfg)
+    model.fused = False  # the NumPy passes on the box: the full frame's bits
     rng = np.random.default_rng(0)
     tile = make_texture("diamond_vinyl", np.random.default_rng(3), 40.0, cfg.pixel_pitch_mm)
     for i in range(12):
@@ -72,6 +77,12 @@ def test_contact_fields_on_the_disc_box_equal_the_full_frame(cfg_kw):
         for g, w in zip(got, want):
             assert g.dtype == w.dtype and g.shape == w.shape
             np.testing.assert_array_equal(g, w)
+        # the compiled height map (own arcsin and exp): the same to the rounding level, the same
+        # pressure and mask (the texture is read as it is: no carry in this call)
+        h, p, mask = fused._normal_fields(tex, force, centre, d_m, a_m, p0)
+        np.testing.assert_allclose(h, want[0], rtol=0, atol=4e-6 * float(np.abs(want[0]).max()))
+        np.testing.assert_array_equal(mask, want[2])
+        np.testing.assert_allclose(p, want[1], rtol=1e-6, atol=0)
 
 
 def test_marker_coverage_equals_one_scatter_max():
@@ -116,11 +127,14 @@ def test_kalman_update_equals_the_numpy_solve_formulation():
     rng = np.random.default_rng(1)
     for n in (1, 3, 6):
         kf = KalmanFilter(np.zeros(n), np.eye(n))
+        kf.compiled = False  # NumPy's products: bit for bit
+        fast = KalmanFilter(np.zeros(n), np.eye(n))  # the compiled loop: to the rounding level
         x, P = np.zeros(n), np.eye(n)
         for _ in range(50):
             m = int(rng.integers(1, n + 1))
             H, R, z = rng.normal(size=(m, n)), np.diag(rng.uniform(0.1, 2.0, m)), rng.normal(size=m)
             inn = kf.update(z, H, R)
+            inn_fast = fast.update(z, H, R)
             y = z - H @ x
             PHt = P @ H.T
             S = H @ PHt + R
@@ -131,8 +145,16 @@ def test_kalman_update_equals_the_numpy_solve_formulation():
             np.testing.assert_array_equal(kf.x, x)
             np.testing.assert_array_equal(kf.P, P)
             assert inn.nis == float(y @ np.linalg.solve(S, y))
-    with pytest.raises(np.linalg.LinAlgError):
-        KalmanFilter(np.zeros(2), np.zeros((2, 2))).update([1.0, 1.0], np.eye(2), np.zeros((2, 2)))
+            np.testing.assert_allclose(fast.x, x, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(fast.P, P, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(inn_fast.S, S, rtol=1e-12)
+            assert inn_fast.nis == pytest.approx(inn.nis, rel=1e-9)
+            fast.x, fast.P = x.copy(), P.copy()  # the next step from the same state
+    for compiled in (True, False):
+        kf = KalmanFilter(np.zeros(2), np.zeros((2, 2)))
+        kf.compiled = compiled
+        with pytest.raises(np.linalg.LinAlgError):
+            kf.update([1.0, 1.0], np.eye(2), np.zeros((2, 2)))
 
 
 def test_ft_noise_drawn_in_blocks_equals_one_draw_per_sample():
@@ -192,10 +214,21 @@ def test_compiled_gel_passes_equal_the_numpy_passes(cfg_kw):
         s0 = cm.compute(c)
         img0, _ = m.frame(c, np.random.default_rng(4))
         for f in ("height_mm", "pressure_pa", "contact_mask"):
-            a, b = getattr(s1, f), getattr(s0, f)
-            assert a.dtype == b.dtype
-            np.testing.assert_array_equal(a.view(np.uint8), b.view(np.uint8), err_msg=f)  # bits, not values
-        np.testing.assert_array_equal(img1, img0)
+            assert getattr(s1, f).dtype == getattr(s0, f).dtype
+        h_max = float(np.abs(s0.height_mm).max())
+        diff = np.abs(img1.astype(int) - img0.astype(int))
+        if c.texture_mm is None:
+            # own arcsin/exp, the shading's products in another order: rounding
+            np.testing.assert_allclose(s1.height_mm, s0.height_mm, rtol=0, atol=4e-6 * h_max)
+            np.testing.assert_array_equal(s1.contact_mask, s0.contact_mask)
+            np.testing.assert_allclose(s1.pressure_pa, s0.pressure_pa, rtol=1e-5, atol=0)
+            assert diff.max() <= 1
+        else:
+            # and the relief carried by exact bilinear weights (OpenCV's: 1/32 px): a few mask
+            # pixels at the relief's edges flip
+            assert np.abs(s1.height_mm - s0.height_mm).max() <= 0.02 * h_max
+            assert np.count_nonzero(s1.contact_mask != s0.contact_mask) <= 0.01 * s0.contact_mask.sum() + 1
+            assert diff.max() <= 4 and diff.mean() < 0.15
     # shading boxes the contacts above do not make: a bump in a corner (the box clipped by the
     # view, one-sided differences at its edges) and a bump two pixels wide
     h, w = m.config.shape
@@ -208,7 +241,7 @@ def test_compiled_gel_passes_equal_the_numpy_passes(cfg_kw):
         r._add_contact_shading(a, bump)
         r.fused = False
         r._add_contact_shading(b, bump)
-        np.testing.assert_array_equal(a.view(np.uint32), b.view(np.uint32))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-3)  # DN
     r.fused = cm.fused = True
 
 
@@ -224,6 +257,56 @@ def test_compiled_radius_is_numpys_hypot_bit_for_bit():
         f = np.float32
         r, *_ = kernels.hertz_height_parts(x, y, f(cx), f(cy), f(1.0), f(1.0), f(3.0))
         np.testing.assert_array_equal(r.view(np.uint32), np.hypot(x - cx, y - cy).view(np.uint32))
+        r, _ = kernels.hertz_height(x, y, cx, cy, 1.0, 0.05, 20.0, 3.0)
+        np.testing.assert_array_equal(r.view(np.uint32), np.hypot(x - cx, y - cy).view(np.uint32))
+
+
+def test_compiled_arcsin_and_exp_within_a_few_ulp():
+    from aerotact.sensors.gelsight import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(2)
+    q = np.concatenate([[0.0, 1e-30, 0.5, np.nextafter(np.float32(0.5), np.float32(1)), 1.0],
+                        rng.uniform(0, 1, 20000)]).astype(np.float32)
+    e = np.concatenate([[0.0, -1e-7, -87.0, -90.0], -rng.exponential(10.0, 20000)]).astype(np.float32)
+    asin = np.array([kernels._asin01(v) for v in q[:2000]] + [kernels._asin01(v) for v in q[2000:4000]], np.float32)
+    exact = np.arcsin(q[:4000].astype(np.float64))
+    assert (np.abs(asin - exact) / np.spacing(np.float32(exact).clip(1e-38))).max() <= 3.0
+    ex = np.array([kernels._exp_neg(v, kernels._POW2_NEG) for v in e[:4000]], np.float32)
+    exact = np.exp(e[:4000].astype(np.float64))
+    normal = exact >= 2.0**-126
+    assert (np.abs(ex - exact)[normal] / np.spacing(np.float32(exact[normal]))).max() <= 1.5
+    assert (ex[~normal] <= 2.0**-126).all()
+
+
+def test_texture_patch_blocks_equal_sample_patch_to_interpolation_rounding():
+    from aerotact.sensors.gelsight.textures import TexturePatch
+
+    cfg = GelSightConfig()
+    tile = make_texture("diamond_vinyl", np.random.default_rng(3), 40.0, cfg.pixel_pitch_mm)
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        args = (tile, cfg.pixel_pitch_mm, tuple(rng.uniform(-50, 50, 2)), float(rng.uniform(-4, 4)), cfg.shape,
+                cfg.pixel_pitch_mm)
+        full = sample_patch(*args)
+        tp = TexturePatch(*args)
+        assert tp.shape == cfg.shape
+        np.testing.assert_array_equal(tp.full(), full)
+        # OpenCV rounds its weights to 1/32 px: within a 1/64-px shift of the relief's slope
+        for r0, r1, c0, c1 in ((0, 240, 0, 320), (100, 140, 3, 90), (239, 240, 319, 320)):
+            got = tp.block(r0, r1, c0, c1)
+            assert got.shape == (r1 - r0, c1 - c0)
+            assert np.abs(got - full[r0:r1, c0:c1]).max() <= 0.01 * float(np.ptp(tile))
+    # a flight's contact on a TexturePatch and on its whole patch: the same state
+    m = GelContactModel(cfg)
+    for force in (0.5, 5.0, 30.0):
+        tp = TexturePatch(tile, cfg.pixel_pitch_mm, (12.0, 9.0), 0.3, cfg.shape, cfg.pixel_pitch_mm)
+        kw = {"shear_force_n": (0.4, -0.2), "torque_nm": 0.002, "centre_mm": (9.0, -6.5)}  # near a corner
+        a = m.compute(GelContact(force, texture_mm=tp, **kw))
+        b = m.compute(GelContact(force, texture_mm=tp.full(), **kw))
+        np.testing.assert_allclose(a.height_mm, b.height_mm, rtol=0, atol=0.02 * float(np.abs(b.height_mm).max()))
+        assert np.count_nonzero(a.contact_mask != b.contact_mask) <= 0.01 * b.contact_mask.sum() + 1
 
 
 def test_supervisor_push_window_holds_the_last_pairs_in_order():

@@ -28,7 +28,7 @@ from aerotact.configbase import BlockConfig
 from aerotact.sensors.gelsight.config import GelSightConfig
 from aerotact.sensors.gelsight.contact import GelContact
 from aerotact.sensors.gelsight.sensor import GelSightModel
-from aerotact.sensors.gelsight.textures import make_texture, sample_patch
+from aerotact.sensors.gelsight.textures import TexturePatch, make_texture
 from aerotact.types import TEXTURE_CLASSES, TactileFrame, TactileTruth, TipContact
 from aerotact.vehicle.params import R_E_S
 
@@ -170,7 +170,8 @@ class GelSightCamera:
             sx = R_W_S[:, 0]
             rot = math.atan2(float(sx @ y_p), float(sx @ x_p))
             centre_panel_mm = (-1e3 * float(panel_local_m[0]), -1e3 * float(panel_local_m[1]))
-            tex = sample_patch(
+            # sampled on demand: the mechanics read the contact's box of it only
+            tex = TexturePatch(
                 self._tile(texture),
                 self.gel.pixel_pitch_mm,
                 centre_panel_mm,

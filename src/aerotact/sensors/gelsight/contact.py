@@ -68,6 +68,7 @@ import numpy as np
 
 from aerotact.sensors.gelsight import kernels
 from aerotact.sensors.gelsight.config import GelSightConfig
+from aerotact.sensors.gelsight.textures import TexturePatch
 
 __all__ = ["GelContact", "GelDisplacement", "GelState", "GelContactModel"]
 
@@ -93,9 +94,11 @@ class GelContact:
         Torque about the sensor z axis (out of the gel, into the object), N m.
     centre_mm : (float, float)
         Point of first contact on the gel, mm from the view centre, frame S.
-    texture_mm : ndarray (H, W) float32 or float64, or None
+    texture_mm : ndarray (H, W) float32 or float64, TexturePatch, or None
         Wall relief under the view (mm, raised features positive, e.g. from
-        :func:`textures.sample_patch`) at the sensor's pixel pitch; None: a flat wall.
+        :func:`textures.sample_patch`) at the sensor's pixel pitch, or the
+        :class:`textures.TexturePatch` that samples it on demand (only the contact's box is
+        read); None: a flat wall.
     tilt_rad : (float, float)
         Tilt of the wall normal from the sensor z axis in the x-z and y-z planes, rad. A
         tilted flat touches the dome off-centre: the contact centre moves by R tan(tilt).
@@ -120,7 +123,7 @@ class GelContact:
         _finite("torque_nm", self.torque_nm)
         if np.any(np.abs(np.asarray(self.tilt_rad, dtype=float)) >= np.pi / 3):
             raise ValueError(f"tilt_rad={self.tilt_rad!r} must be within (-pi/3, pi/3) rad")
-        if self.texture_mm is not None:
+        if self.texture_mm is not None and not isinstance(self.texture_mm, TexturePatch):
             t = self.texture_mm
             if not isinstance(t, np.ndarray) or t.ndim != 2 or t.dtype not in (np.float32, np.float64):
                 raise ValueError(
@@ -344,8 +347,16 @@ class GelContactModel:
 
         disp, gross_slip, c_m = self._displacement(contact, centre_mm, force, a_m, p0)
         texture = contact.texture_mm
-        if texture is not None and (disp.q0_pa > 0.0 or disp.twist_rad != 0.0):
-            texture = self._carry_texture(texture, disp, centre_mm)
+        if texture is not None:
+            carry = disp.q0_pa > 0.0 or disp.twist_rad != 0.0
+            if kernels.AVAILABLE and self.fused:
+                # only the contact's box of the relief is read: sampled (and carried) there alone
+                texture = _BoxTexture(self, texture, disp if carry else None, centre_mm)
+            else:
+                if isinstance(texture, TexturePatch):
+                    texture = texture.full()
+                if carry:
+                    texture = self._carry_texture(texture, disp, centre_mm)
         height, pressure, mask = self._normal_fields(texture, force, centre_mm, d_m, a_m, p0)
         return GelState(
             height_mm=height,
@@ -364,6 +375,17 @@ class GelContactModel:
         )
 
     # ---- normal: height, pressure, contact mask ------------------------------------------------
+    def _carry_map(self, disp: GelDisplacement, centre_mm: tuple[float, float]) -> np.ndarray:
+        """(2, 3) map of the carry, view pixel (u, v, 1) -> where that relief point moves to."""
+        cfg = self.config
+        p = cfg.pixel_pitch_mm
+        h, w = cfg.shape
+        delta_px = disp(np.array([centre_mm]))[0] / p
+        c_px = np.array([centre_mm[0] / p + 0.5 * (w - 1), centre_mm[1] / p + 0.5 * (h - 1)])
+        cb, sb = np.cos(disp.twist_rad), np.sin(disp.twist_rad)
+        rot = np.array([[cb, -sb], [sb, cb]])
+        return np.hstack([rot, (c_px + delta_px - rot @ c_px)[:, None]])
+
     def _carry_texture(
         self, texture_mm: np.ndarray, disp: GelDisplacement, centre_mm: tuple[float, float]
     ) -> np.ndarray:
@@ -372,21 +394,15 @@ class GelContactModel:
         The caller places the wall relative to the rigid sensor body; the elastic shear and
         twist of the gel carry the contact (and so the imprint) along with the markers.
         """
-        cfg = self.config
-        p = cfg.pixel_pitch_mm
-        h, w = cfg.shape
-        delta_px = disp(np.array([centre_mm]))[0] / p
-        c_px = np.array([centre_mm[0] / p + 0.5 * (w - 1), centre_mm[1] / p + 0.5 * (h - 1)])
-        cb, sb = np.cos(disp.twist_rad), np.sin(disp.twist_rad)
-        rot = np.array([[cb, -sb], [sb, cb]])
-        forward = np.hstack([rot, (c_px + delta_px - rot @ c_px)[:, None]])
+        h, w = self.config.shape
+        forward = self._carry_map(disp, centre_mm)
         return cv2.warpAffine(
             np.asarray(texture_mm, np.float32), forward, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
         )
 
     def _normal_fields(
         self,
-        t: np.ndarray | None,
+        t: np.ndarray | _BoxTexture | None,
         force: float,
         centre_mm: tuple[float, float],
         d_m: float,
@@ -435,7 +451,7 @@ class GelContactModel:
         mask = inside
 
         if t is not None and inside.any():
-            t32 = t[box].astype(np.float32)
+            t32 = t(box) if isinstance(t, _BoxTexture) else t[box].astype(np.float32)
             t_in = t32[inside]
             t_max = float(t_in.max())
             span = float(t_max - t_in.min())
@@ -482,15 +498,10 @@ class GelContactModel:
     def _hertz_height_fused(
         self, centre_mm: tuple[float, float], a: float, d: float, R: float, ell: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The radius map and the height map of :meth:`_normal_fields` with its exact passes
-        compiled (``kernels``): the same float32 operations on the same float32 casts of the
-        Python constants; arcsin and exp stay NumPy's."""
-        f = np.float32
-        r, r_out, arg, root, expo = kernels.hertz_height_parts(
-            self.x_mm, self.y_mm, f(centre_mm[0]), f(centre_mm[1]), f(a), f(a * a), f(ell))
-        height = kernels.hertz_height_combine(r, r_out, np.arcsin(arg), root, np.exp(expo), f(a), f(d),
-                                              f(2 * a * a), f(np.pi * R), f(2 * R))
-        return r, height
+        """The radius map and the height map of :meth:`_normal_fields` in one compiled pass
+        (``kernels.hertz_height``: its own arcsin and exp, so equal to the NumPy passes to the
+        rounding level)."""
+        return kernels.hertz_height(self.x_mm, self.y_mm, centre_mm[0], centre_mm[1], a, d, R, ell)
 
     def _contact_box(
         self, centre_mm: tuple[float, float], a_mm: float, textured: bool
@@ -553,3 +564,51 @@ class GelContactModel:
             decay_m=cfg.decay_length_mm * 1e-3,
         )
         return disp, gross_slip, c_m
+
+
+class _BoxTexture:
+    """The wall relief of a contact read on a box of the view only: sampled there (a
+    :class:`TexturePatch`) or cut from the whole patch, and carried with the stuck gel by
+    exact bilinear interpolation (``kernels.affine_bilinear``; ``_carry_texture``'s OpenCV warp
+    rounds its weights to 1/32 px, so the two agree to the rounding level)."""
+
+    def __init__(self, model: GelContactModel, texture, disp: GelDisplacement | None,
+                 centre_mm: tuple[float, float]) -> None:
+        self.model, self.texture, self.disp, self.centre_mm = model, texture, disp, centre_mm
+
+    def _source(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        t = self.texture
+        if isinstance(t, TexturePatch):
+            return t.block(r0, r1, c0, c1)
+        return np.ascontiguousarray(t[r0:r1, c0:c1], dtype=np.float32)
+
+    def __call__(self, box: tuple[slice, slice]) -> np.ndarray:
+        """The relief on ``box`` (rows, cols), float32 mm."""
+        r0, r1, c0, c1 = box[0].start, box[0].stop, box[1].start, box[1].stop
+        if self.disp is None:
+            return self._source(r0, r1, c0, c1)
+        h, w = self.model.config.shape
+        fwd = self.model._carry_map(self.disp, self.centre_mm)
+        # the relief at u came from rot^T (u - shift): the inverse map, as OpenCV inverts it
+        inv = np.empty((2, 3))
+        inv[:, :2] = fwd[:, :2].T
+        inv[:, 2] = -inv[:, :2] @ fwd[:, 2]
+        corners = np.array([[c0, r0, 1.0], [c1 - 1, r0, 1.0], [c0, r1 - 1, 1.0], [c1 - 1, r1 - 1, 1.0]]) @ inv.T
+        lo = np.floor(corners.min(axis=0)).astype(int) - 1
+        hi = np.ceil(corners.max(axis=0)).astype(int) + 2
+        sc0, sc1 = _reflected_span(lo[0], hi[0], w)
+        sr0, sr1 = _reflected_span(lo[1], hi[1], h)
+        src = self._source(sr0, sr1, sc0, sc1)
+        return kernels.affine_bilinear(src, sr0, sc0, h, w, False, inv, r0, r1, c0, c1)
+
+
+def _reflected_span(lo: int, hi: int, n: int) -> tuple[int, int]:
+    """The indices [lo, hi) mirrored into [0, n) as OpenCV's BORDER_REFLECT does (-1 -> 0,
+    n -> n - 1): a span of [0, n) holding all of them."""
+    a, b = lo, hi
+    if lo < 0:
+        b = max(b, -lo)  # -1 .. lo land on 0 .. -lo - 1
+    if hi > n:
+        a = min(a, 2 * n - hi)  # n .. hi - 1 land on 2n - hi .. n - 1
+    a, b = min(max(a, 0), n - 1), min(max(b, 1), n)
+    return a, max(b, a + 1)

@@ -189,3 +189,207 @@ def _slope_inside(t, inside, p, p2):  # pragma: no cover - compiled
 
 hertz_pressure = _jit(_hertz_pressure)
 slope_inside = _jit(_slope_inside)
+
+
+# ---- rounding-level passes (not bit for bit with the NumPy/OpenCV formulation they replace) ----
+# The passes below change results at the rounding level (their own transcendentals, exact
+# bilinear weights instead of OpenCV's 1/32-pixel tables, sums in another order); the
+# flights' statistics over 10 seeds before and after are in docs/performance.md.
+
+
+def _border_index(i, n, wrap):  # pragma: no cover - compiled
+    """Index i of an axis of n pixels continued periodically (wrap) or mirrored (-1 -> 0)."""
+    if wrap:
+        return i % n
+    if i < 0:
+        return -i - 1
+    if i >= n:
+        return 2 * n - 1 - i
+    return i
+
+
+def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1):  # pragma: no cover - compiled
+    """out[i, j] = src sampled bilinearly at (x, y) = m @ (c0 + j, r0 + i, 1), float32 (r1 - r0, c1 - c0).
+
+    ``src`` holds rows ``r_off ..`` and columns ``c_off ..`` of an image of extent
+    (ext_h, ext_w) (pixel centres at integers, as OpenCV's warps); outside that extent it
+    is continued periodically (``wrap``, OpenCV's BORDER_WRAP) or mirrored with the edge
+    pixel repeated (OpenCV's BORDER_REFLECT). The weights are exact (float64), not OpenCV's
+    1/32-pixel tables. Indices outside ``src`` are clamped to it (the caller hands a
+    ``src`` that holds every pixel read)."""
+    out = np.empty((r1 - r0, c1 - c0), np.float32)
+    hs, ws = src.shape
+    for i in range(r1 - r0):
+        v = np.float64(r0 + i)
+        for j in range(c1 - c0):
+            u = np.float64(c0 + j)
+            x = m[0, 0] * u + m[0, 1] * v + m[0, 2]
+            y = m[1, 0] * u + m[1, 1] * v + m[1, 2]
+            xf = np.floor(x)
+            yf = np.floor(y)
+            fx = x - xf
+            fy = y - yf
+            xi = np.int64(xf)
+            yi = np.int64(yf)
+            if 0 <= xi and xi + 1 < ext_w and 0 <= yi and yi + 1 < ext_h:
+                xa, xb, ya, yb = xi, xi + 1, yi, yi + 1
+            else:
+                xa, xb = _border_index(xi, ext_w, wrap), _border_index(xi + 1, ext_w, wrap)
+                ya, yb = _border_index(yi, ext_h, wrap), _border_index(yi + 1, ext_h, wrap)
+            xa = min(max(xa - c_off, 0), ws - 1)
+            xb = min(max(xb - c_off, 0), ws - 1)
+            ya = min(max(ya - r_off, 0), hs - 1)
+            yb = min(max(yb - r_off, 0), hs - 1)
+            top = (1.0 - fx) * src[ya, xa] + fx * src[ya, xb]
+            bot = (1.0 - fx) * src[yb, xa] + fx * src[yb, xb]
+            out[i, j] = np.float32((1.0 - fy) * top + fy * bot)
+    return out
+
+
+_border_index = _jit(_border_index)
+affine_bilinear = _jit(_affine_bilinear)
+
+
+def _asin01(x):  # pragma: no cover - compiled
+    """arcsin of a float32 x in [0, 1], within 2.3 ulp (NumPy's float32 arcsin: 3.1 ulp here):
+    the odd minimax polynomial of asin on [0, 1/2] (Cephes' coefficients), and beyond 1/2
+    asin x = pi/2 - 2 asin(sqrt((1 - x) / 2)). Branch-free enough for the compiler to vectorise."""
+    f32 = np.float32
+    big = x > f32(0.5)
+    z = f32(0.5) * (f32(1.0) - x) if big else x * x
+    s = np.sqrt(z) if big else x
+    p = ((((f32(4.2163199048e-2) * z + f32(2.4181311049e-2)) * z + f32(4.5470025998e-2)) * z
+          + f32(7.4953002686e-2)) * z + f32(1.6666752422e-1)) * z * s + s
+    return f32(1.5707963267948966) - f32(2.0) * p if big else p
+
+
+_POW2_NEG = (2.0 ** -np.arange(127.0)).astype(np.float32)  # 2^-n, n = 0..126
+
+
+def _exp_neg(x, pow2):  # pragma: no cover - compiled
+    """exp of a float32 x <= 0, within 1 ulp down to 2^-126 (0 below; NumPy: 2.1 ulp): x = n ln2 + r,
+    |r| <= ln2 / 2, exp r by its degree-7 minimax polynomial (Cephes' coefficients), times 2^n
+    from the table ``pow2``."""
+    f32 = np.float32
+    n = np.floor(x * f32(1.44269504088896341) + f32(0.5))
+    if n < f32(-126.0):
+        return f32(0.0)
+    r = x - n * f32(0.693359375) - n * f32(-2.12194440e-4)
+    z = r * r
+    y = (((((f32(1.9875691500e-4) * r + f32(1.3981999507e-3)) * r + f32(8.3334519073e-3)) * r
+           + f32(4.1665795894e-2)) * r + f32(1.6666665459e-1)) * r + f32(5.0000001201e-1)) * z + r + f32(1.0)
+    return y * pow2[np.int64(-n)]
+
+
+_asin01 = _jit(_asin01)
+_exp_neg = _jit(_exp_neg)
+
+
+def _hertz_height(x, y, cx, cy, a, a2, d, ell, two_a2, pi_R, two_R, pow2):  # pragma: no cover - compiled
+    """The radius map r and the Hertz height map of ``GelContactModel._normal_fields`` in one
+    pass, float32 (H, W) each: d - r^2 / (2R) inside r < a, else ((2a^2 - r_out^2) asin(a / r_out)
+    + a sqrt(r_out^2 - a^2)) / (pi R) exp(-((r_out - a) / l)^2), r_out = max(r, a). Its own
+    asin and exp (:func:`_asin01`, :func:`_exp_neg`; ``pow2`` = ``_POW2_NEG``), not NumPy's SIMD
+    routines: equal to the NumPy passes to the rounding level."""
+    h, w = x.shape
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    r = np.empty((h, w), np.float32)
+    out = np.empty((h, w), np.float32)
+    q = np.empty(w, np.float32)
+    root = np.empty(w, np.float32)
+    e = np.empty(w, np.float32)
+    # row by row, one simple loop per step, so that the compiler vectorises each
+    for i in range(h):
+        for j in range(w):
+            dx = np.float64(x[i, j] - cx)
+            dy = np.float64(y[i, j] - cy)
+            r[i, j] = np.float32(np.sqrt(dx * dx + dy * dy))
+        for j in range(w):
+            ro = max(r[i, j], a)
+            q[j] = min(a / ro, one)
+            root[j] = np.sqrt(max(ro * ro - a2, zero))
+            t = (ro - a) / ell
+            e[j] = -(t * t)
+        for j in range(w):
+            q[j] = _asin01(q[j])
+        for j in range(w):
+            e[j] = _exp_neg(e[j], pow2)
+        for j in range(w):
+            ri = r[i, j]
+            ro = max(ri, a)
+            inner = d - ri * ri / two_R
+            outer = ((two_a2 - ro * ro) * q[j] + a * root[j]) / pi_R * e[j]
+            out[i, j] = inner if ri < a else outer
+    return r, out
+
+
+_hertz_height_c = _jit(_hertz_height)
+
+
+def hertz_height(x, y, cx, cy, a, d, R, ell):
+    """:func:`_hertz_height`, compiled, for Python floats a, d, R, ell [mm]: the constants
+    a^2, 2a^2, pi R and 2R formed in double and rounded once to float32, as NumPy casts them
+    (the edge's sqrt(r^2 - a^2) cancels: a^2 rounded otherwise moves it by far more than an ulp)."""
+    f = np.float32
+    return _hertz_height_c(x, y, f(cx), f(cy), f(a), f(a * a), f(d), f(ell), f(2 * a * a), f(np.pi * R),
+                           f(2 * R), _POW2_NEG)
+
+
+def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, img):  # pragma: no cover - compiled
+    """:func:`_contact_shading` with the weight maps factored, W[c, k] vig = gain[c, k] fv[k]
+    (``fv[k]`` = LED k's falloff times the vignetting, (3, H, W)): three maps read per pixel
+    instead of ten. Products in another order than W[c, k] d_k vig: equal to the rounding level."""
+    zero = np.float32(0.0)
+    one = np.float32(1.0)
+    wb = c1 - c0
+    gx = np.empty(wb, np.float32)
+    gy = np.empty(wb, np.float32)
+    e = np.empty((3, wb), np.float32)
+    g00, g01, g02 = gain[0, 0], gain[0, 1], gain[0, 2]
+    g10, g11, g12 = gain[1, 0], gain[1, 1], gain[1, 2]
+    g20, g21, g22 = gain[2, 0], gain[2, 1], gain[2, 2]
+    for y in range(r0, r1):
+        if y == r0:
+            up, dn, dy = y + 1, y, p
+        elif y == r1 - 1:
+            up, dn, dy = y, y - 1, p
+        else:
+            up, dn, dy = y + 1, y - 1, p2
+        for j in range(wb):
+            gy[j] = (h[up, c0 + j] - h[dn, c0 + j]) / dy
+        gx[0] = (h[y, c0 + 1] - h[y, c0]) / p
+        for j in range(1, wb - 1):
+            gx[j] = (h[y, c0 + j + 1] - h[y, c0 + j - 1]) / p2
+        gx[wb - 1] = (h[y, c1 - 1] - h[y, c1 - 2]) / p
+        for j in range(wb):
+            inv = one / np.sqrt(one + gx[j] * gx[j] + gy[j] * gy[j])
+            for k in range(3):
+                s = (led[k, 2] - led[k, 0] * gx[j] - led[k, 1] * gy[j]) * inv
+                e[k, j] = (max(s, zero) - shade0[k]) * fv[k, y, c0 + j]
+        for j in range(wb):
+            e0, e1, e2 = e[0, j], e[1, j], e[2, j]
+            img[y, c0 + j, 0] += g00 * e0 + g01 * e1 + g02 * e2
+            img[y, c0 + j, 1] += g10 * e0 + g11 * e1 + g12 * e2
+            img[y, c0 + j, 2] += g20 * e0 + g21 * e1 + g22 * e2
+
+
+contact_shading_gains = _jit(_contact_shading_gains)
+
+
+def _apply_transmission(img, cov, opacity):  # pragma: no cover - compiled
+    """img[y, x, c] *= 1 - opacity[c] cov[y, x] (markers' ink), in place."""
+    h, w = cov.shape
+    o0, o1, o2 = opacity[0], opacity[1], opacity[2]
+    one = np.float32(1.0)
+    for i in range(h):
+        for j in range(w):
+            cv = cov[i, j]
+            if cv == 0.0:
+                continue
+            img[i, j, 0] *= one - o0 * cv
+            img[i, j, 1] *= one - o1 * cv
+            img[i, j, 2] *= one - o2 * cv
+
+
+apply_transmission = _jit(_apply_transmission)

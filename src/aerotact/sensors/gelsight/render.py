@@ -158,6 +158,9 @@ class FastRenderer:
                 cv2.circle(specks, centre, radius, float(rng.choice([-1.0, 0.6]) * rng.uniform(20, 60)), -1, cv2.LINE_AA)
             background += cv2.GaussianBlur(specks, (0, 0), 0.8)[..., None]
         self._vignette = vignette
+        # The same weights factored for the compiled shading: W[c, k] vig = gain[c, k] (falloff[k] vig).
+        self._fv = np.ascontiguousarray(self._falloff * vignette[None], dtype=np.float32)
+        self._opacity = np.asarray(config.marker_opacity, np.float32)
         self.background = background  # (H, W, 3) float32, RGB, DN
 
         # Camera noise bank: white Gaussian of std noise_std_dn, two frames long.
@@ -291,9 +294,13 @@ class FastRenderer:
         cfg = self.config
         if len(markers):
             cov = self._marker_coverage(markers)
-            # Transmission 1 - opacity_c * coverage per channel (cv2: ~3x faster than broadcasting).
-            transmission = cv2.merge([cv2.addWeighted(cov, -o, cov, 0.0, 1.0) for o in cfg.marker_opacity])
-            cv2.multiply(img, transmission, dst=img)
+            # Transmission 1 - opacity_c * coverage per channel: one compiled pass where numba
+            # loads (the cv2 passes to the rounding level), else cv2 (~3x faster than broadcasting).
+            if kernels.AVAILABLE and self.fused:
+                kernels.apply_transmission(img, cov, self._opacity)
+            else:
+                transmission = cv2.merge([cv2.addWeighted(cov, -o, cov, 0.0, 1.0) for o in cfg.marker_opacity])
+                cv2.multiply(img, transmission, dst=img)
         if cfg.blur_sigma_px > 0.05:
             img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)
         return img
@@ -320,11 +327,12 @@ class FastRenderer:
         c0, c1 = max(cols[0] - 2, 0), min(cols[-1] + 3, w)
         box = (slice(r0, r1), slice(c0, c1))
         if kernels.AVAILABLE and self.fused and r1 - r0 >= 2 and c1 - c0 >= 2:
-            # One compiled pass, the same float32 operations as the NumPy passes below.
+            # One compiled pass over three factored weight maps (the NumPy passes below to the
+            # rounding level: the products in another order).
             p = self.config.pixel_pitch_mm
-            kernels.contact_shading(np.ascontiguousarray(height_mm), r0, r1, c0, c1, np.float32(p),
-                                    np.float32(2.0 * p), self._led_dir, self._shade0, self._weights,
-                                    self._vignette, img)
+            kernels.contact_shading_gains(np.ascontiguousarray(height_mm), r0, r1, c0, c1, np.float32(p),
+                                          np.float32(2.0 * p), self._led_dir, self._shade0, self._channel_gain,
+                                          self._fv, img)
             return
         d_shade = self._shading(height_mm[box]) - self._shade0[:, None, None]  # (3 LEDs, h, w)
         vig = self._vignette[box]

@@ -46,6 +46,7 @@ from scipy.spatial import cKDTree
 __all__ = [
     "TEXTURES",
     "TEXTURE_NAMES",
+    "TexturePatch",
     "TextureSpec",
     "make_texture",
     "sample_patch",
@@ -373,6 +374,16 @@ def sample_patch(
     ndarray, (H, W) float32
         Height map seen by the view, mm (bilinear interpolation, wrapping).
     """
+    panel, M = _patch_map(panel_mm, panel_pitch_mm, centre_mm, rotation_rad, shape_px, pitch_mm)
+    h, w = shape_px
+    src = panel if panel.dtype == np.float32 else panel.astype(np.float32)
+    return cv2.warpAffine(
+        src, M, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_WRAP
+    )
+
+
+def _patch_map(panel_mm, panel_pitch_mm, centre_mm, rotation_rad, shape_px, pitch_mm):
+    """The checked panel and the (2, 3) map from view pixels to panel pixels of :func:`sample_patch`."""
     panel = np.asarray(panel_mm)
     if panel.ndim != 2 or not np.issubdtype(panel.dtype, np.floating):
         raise ValueError(f"panel_mm must be a 2-D float array, got shape {panel.shape} dtype {panel.dtype}")
@@ -400,9 +411,53 @@ def sample_patch(
             [k * s, k * c, cy - k * (s * u0 + c * v0)],
         ]
     )
-    src = panel if panel.dtype == np.float32 else panel.astype(np.float32)
-    return cv2.warpAffine(
-        src, M, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_WRAP
-    )
+    return panel, M
 
 
+@dataclass(frozen=True, eq=False)
+class TexturePatch:
+    """The wall relief under the view, sampled on demand (what :func:`sample_patch` returns,
+    without computing the pixels nobody reads).
+
+    The contact mechanics read the relief only on the contact's box; a flight's camera hands
+    this instead of a whole (H, W) patch, and the mechanics sample the box
+    (:meth:`block`). The samples are :func:`sample_patch`'s at exact bilinear weights (OpenCV's
+    warp rounds the weights to 1/32 px): equal to the rounding level.
+
+    Attributes
+    ----------
+    panel_mm, panel_pitch_mm, centre_mm, rotation_rad, shape_px, pitch_mm
+        As for :func:`sample_patch` (the panel is not copied: do not change it).
+    """
+
+    panel_mm: np.ndarray
+    panel_pitch_mm: float
+    centre_mm: tuple[float, float]
+    rotation_rad: float
+    shape_px: tuple[int, int]
+    pitch_mm: float
+
+    def __post_init__(self) -> None:
+        panel, M = _patch_map(self.panel_mm, self.panel_pitch_mm, self.centre_mm, self.rotation_rad,
+                              self.shape_px, self.pitch_mm)
+        object.__setattr__(self, "_panel", panel if panel.dtype == np.float32 else panel.astype(np.float32))
+        object.__setattr__(self, "_map", M)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """The view's (H, W), px."""
+        return tuple(self.shape_px)
+
+    def full(self) -> np.ndarray:
+        """The whole patch: :func:`sample_patch`, (H, W) float32 mm."""
+        return sample_patch(self.panel_mm, self.panel_pitch_mm, self.centre_mm, self.rotation_rad,
+                            self.shape_px, self.pitch_mm)
+
+    def block(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """Rows r0:r1, columns c0:c1 of the patch, (r1 - r0, c1 - c0) float32 mm."""
+        from aerotact.sensors.gelsight import kernels
+
+        if not kernels.AVAILABLE:  # pragma: no cover - numba missing
+            return self.full()[r0:r1, c0:c1]
+        hp, wp = self._panel.shape
+        return kernels.affine_bilinear(self._panel, 0, 0, hp, wp, True, self._map, r0, r1, c0, c1)
