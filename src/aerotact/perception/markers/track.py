@@ -129,7 +129,11 @@ class MarkerTracker:
         LK window side, px (odd). Default: 0.7 of the grid spacing, 11 to 31 (21 for the
         ~30 px spacing of a 320 x 240 GelSight).
     pyramid_levels : int
-        LK pyramid levels above the full image (``maxLevel``), 0 to 4.
+        LK pyramid levels above the full image (``maxLevel``), 0 to 4. One: the search starts
+        at the last frame's displacement, so a marker moves at most a few px between frames
+        at 30 Hz, well inside one level's reach (~ the window side); a second level changed
+        the tracked displacements of a push by at most 0.002 px (rms 0.00015 px) and cost
+        0.15 ms a frame (docs/performance.md).
     min_valid_fraction : float
         A frame whose measured (TRACKED or REDETECTED) fraction is below this is reported
         ``frame_valid=False`` and does not move the warm start.
@@ -156,7 +160,7 @@ class MarkerTracker:
         color_order: str = "rgb",
         grid: MarkerGrid | None = None,
         win_size_px: int | None = None,
-        pyramid_levels: int = 2,
+        pyramid_levels: int = 1,
         min_valid_fraction: float = 0.5,
         min_darkness_fraction: float = 0.35,
         max_neighbour_jump: float = 0.5,
