@@ -475,24 +475,38 @@ class GelContactModel:
                 imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
                 sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
                 if sigma_px > 0.05:
-                    # Blurred in place in a whole-view buffer, not as a crop: OpenCV's SIMD
-                    # row/column passes round a pixel the same way only at the same image
-                    # position (a crop moves pixels between vector lanes and the scalar tail,
-                    # 1 ulp apart). Pixels outside the box stay zero; they are beyond the
-                    # kernel's reach of every pixel of the disc, whose values alone are used.
-                    buf = np.zeros(cfg.shape, np.float32)
-                    buf[box] = imprint
-                    imprint = cv2.GaussianBlur(buf, (0, 0), sigma_px)[box]
+                    if fused:
+                        # Blurred as a crop: the imprint is zero outside the disc, and the box
+                        # holds the blur's reach around it, so mirroring the box's border
+                        # (REFLECT_101, as OpenCV does at the view's edges) mirrors zeros except
+                        # where the box is the view's edge. The same sums as the whole-view blur,
+                        # rounded at other SIMD lanes (1 ulp apart).
+                        imprint = cv2.GaussianBlur(imprint, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT_101)
+                    else:
+                        # Blurred in place in a whole-view buffer, not as a crop: OpenCV's SIMD
+                        # row/column passes round a pixel the same way only at the same image
+                        # position (a crop moves pixels between vector lanes and the scalar tail,
+                        # 1 ulp apart). Pixels outside the box stay zero; they are beyond the
+                        # kernel's reach of every pixel of the disc, whose values alone are used.
+                        buf = np.zeros(cfg.shape, np.float32)
+                        buf[box] = imprint
+                        imprint = cv2.GaussianBlur(buf, (0, 0), sigma_px)[box]
                 hb = height[box]
                 height[box] = np.where(inside, np.maximum(hb + imprint, 0.0), hb)
                 mask = inside & (t32 >= level - 1e-4)
         mask_full[box] = mask
-        pressure[box] = np.where(mask, p_hertz, 0.0)
-        # (summed over the whole view, zeros included: the same float32 sum as before the crop)
-        total = float(pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
+        p_box = np.where(mask, p_hertz, 0.0).astype(np.float32)
+        # (the compiled path sums the box alone, in another order: to the rounding level; the
+        # NumPy path sums the whole view, zeros included: the float32 sum of before the crop)
+        pressure[box] = p_box
+        total = float(p_box.sum() if fused else pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
         if total > 0.0:
             # Load balance: the pressure carried where the gel touches sums to the force.
-            pressure *= force / total
+            if fused:
+                p_box *= np.float32(force / total)
+                pressure[box] = p_box
+            else:
+                pressure *= force / total
         return height, pressure, mask_full
 
     def _hertz_height_fused(

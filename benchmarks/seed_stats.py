@@ -1,0 +1,110 @@
+"""Push flights' statistics over seeds, before and after a change that moves results at the
+rounding level: the same flights on two source trees, paired by seed.
+
+Each tree flies the default push mission (the ideal plant) for every seed and force source in
+a fresh process of its own (``PYTHONPATH`` = that tree; both trees at once with ``--jobs 2``),
+with a kNN (K = 10) fitted in that tree on 150 simulated presses (seed 11: the golden flights'
+model), and reports per flight the force RMSE and the position RMSE. Prints one JSON object:
+per source and metric, each tree's mean and seed-to-seed std, the paired differences (after -
+before) with their mean and standard error, and whether the mean difference lies within the
+seed-to-seed std::
+
+    mkdir -p /tmp/base && git archive main src | tar -x -C /tmp/base
+    python benchmarks/seed_stats.py --base /tmp/base/src --seeds 10 --jobs 2 > stats.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent / "src"
+METRICS = ("force_rmse_n", "pos_rmse_mm", "force_rmse_meas_n", "contact_time_s")
+
+_RUNNER = """
+import json, sys
+from aerotact.config import build_config
+from aerotact.datasets.force import generate_split
+from aerotact.perception.force import KnnEstimator
+from aerotact.sim import fly
+a = json.loads(sys.argv[1])
+sp, _ = generate_split(150, seed=11)
+est = KnnEstimator(k=10).fit(sp.features, sp.forces)
+est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
+out = []
+for source in a["sources"]:
+    for seed in a["seeds"]:
+        r = fly("push", build_config({"onboard": {"force_source": source}, "sim": {"seed": seed}}), estimator=est)
+        m = {k: float(r.metrics[k]) for k in a["metrics"]}
+        m.update(source=source, seed=seed, aborted=bool(r.metrics["aborted"]))
+        out.append(m)
+        sys.stderr.write(f"[{a['name']}] {source} seed {seed}: force rmse {m['force_rmse_n']:.4f} N\\n")
+print(json.dumps(out))
+"""
+
+
+def _start(name: str, src: Path, seeds, sources, nice: int) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
+    arg = json.dumps({"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS)})
+    return subprocess.Popen([sys.executable, "-c", _RUNNER, arg], env=env, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=(lambda: os.nice(nice)) if nice else None)
+
+
+def _finish(p: subprocess.Popen, name: str) -> list[dict]:
+    out, _ = p.communicate()
+    if p.returncode != 0:
+        raise SystemExit(f"the {name} flights failed (exit {p.returncode})")
+    return json.loads(out)
+
+
+def _table(before: list[dict], after: list[dict], sources) -> dict:
+    res = {}
+    for source in sources:
+        b = {r["seed"]: r for r in before if r["source"] == source}
+        a = {r["seed"]: r for r in after if r["source"] == source}
+        seeds = sorted(set(a) & set(b))
+        row = {"seeds": seeds, "aborted_before": sum(b[s]["aborted"] for s in seeds),
+               "aborted_after": sum(a[s]["aborted"] for s in seeds)}
+        for k in METRICS:
+            vb, va = [b[s][k] for s in seeds], [a[s][k] for s in seeds]
+            d = [x - y for x, y in zip(va, vb)]
+            sd_b = statistics.stdev(vb) if len(vb) > 1 else math.nan
+            row[k] = {"before_mean": statistics.fmean(vb), "before_std": sd_b,
+                      "after_mean": statistics.fmean(va), "after_std": statistics.stdev(va) if len(va) > 1 else math.nan,
+                      "diff_mean": statistics.fmean(d),
+                      "diff_se": statistics.stdev(d) / math.sqrt(len(d)) if len(d) > 1 else math.nan,
+                      "diff_max_abs": max(abs(x) for x in d),
+                      "within_seed_std": abs(statistics.fmean(d)) <= sd_b,
+                      "before": vb, "after": va}
+        res[source] = row
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--base", required=True, type=Path, help="Baseline source folder (holds aerotact/).")
+    ap.add_argument("--after", type=Path, default=HERE, help="Tree measured as 'after' (default: this checkout's src).")
+    ap.add_argument("--seeds", type=int, default=10, help="Seeds 0 .. N-1.")
+    ap.add_argument("--sources", nargs="+", default=["ft", "tactile", "fused"])
+    ap.add_argument("--jobs", type=int, choices=(1, 2), default=1, help="2: both trees at once.")
+    ap.add_argument("--nice", type=int, default=5)
+    a = ap.parse_args()
+    seeds = list(range(a.seeds))
+    if a.jobs == 2:
+        pb, pa = _start("before", a.base, seeds, a.sources, a.nice), _start("after", a.after, seeds, a.sources, a.nice)
+        before, after = _finish(pb, "before"), _finish(pa, "after")
+    else:
+        before = _finish(_start("before", a.base, seeds, a.sources, a.nice), "before")
+        after = _finish(_start("after", a.after, seeds, a.sources, a.nice), "after")
+    print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds,
+                      "table": _table(before, after, a.sources)}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
