@@ -351,3 +351,19 @@ def test_ft_reads_with_changing_rotor_speeds_equal_the_per_sample_formula():
         np.testing.assert_array_equal(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
         np.testing.assert_array_equal(got.torque, truth.torque + c.torque_noise_nm * n[3:6] + bias[3:])
         np.testing.assert_array_equal(ft.bias, bias)
+
+
+def test_compiled_camera_pass_equals_noise_and_convert_scale_abs_bit_for_bit():
+    m = GelSightModel(seed=3)
+    r = m.renderer
+    rng = np.random.default_rng(0)
+    for k in range(6):
+        img = (r.background * rng.uniform(0.5, 1.5) + rng.normal(0, 30, r.background.shape)).astype(np.float32)
+        img[0, 0] = (-3.5, 300.0, 2.5)  # negative, saturating, a tie (to even)
+        keep = img.copy()
+        r.fused = True
+        a = r.camera(img, np.random.default_rng(k))
+        np.testing.assert_array_equal(img, keep)  # input left as it is
+        r.fused = False
+        np.testing.assert_array_equal(a, r.camera(img.copy(), np.random.default_rng(k)))
+    r.fused = True

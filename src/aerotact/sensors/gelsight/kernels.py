@@ -336,10 +336,17 @@ def hertz_height(x, y, cx, cy, a, d, R, ell):
                            f(2 * R), _POW2_NEG)
 
 
-def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, img):  # pragma: no cover - compiled
+def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, img):  # pragma: no cover - compiled
     """:func:`_contact_shading` with the weight maps factored, W[c, k] vig = gain[c, k] fv[k]
     (``fv[k]`` = LED k's falloff times the vignetting, (3, H, W)): three maps read per pixel
-    instead of ten. Products in another order than W[c, k] d_k vig: equal to the rounding level."""
+    instead of ten. Products in another order than W[c, k] d_k vig: equal to the rounding level.
+    Writes ``img`` = ``bg`` plus the change (the background's copy and the sum in one pass)."""
+    for y in range(img.shape[0]):
+        if y < r0 or y >= r1:
+            img[y] = bg[y]
+        else:
+            img[y, :c0] = bg[y, :c0]
+            img[y, c1:] = bg[y, c1:]
     zero = np.float32(0.0)
     one = np.float32(1.0)
     wb = c1 - c0
@@ -369,9 +376,9 @@ def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, img)
                 e[k, j] = (max(s, zero) - shade0[k]) * fv[k, y, c0 + j]
         for j in range(wb):
             e0, e1, e2 = e[0, j], e[1, j], e[2, j]
-            img[y, c0 + j, 0] += g00 * e0 + g01 * e1 + g02 * e2
-            img[y, c0 + j, 1] += g10 * e0 + g11 * e1 + g12 * e2
-            img[y, c0 + j, 2] += g20 * e0 + g21 * e1 + g22 * e2
+            img[y, c0 + j, 0] = bg[y, c0 + j, 0] + (g00 * e0 + g01 * e1 + g02 * e2)
+            img[y, c0 + j, 1] = bg[y, c0 + j, 1] + (g10 * e0 + g11 * e1 + g12 * e2)
+            img[y, c0 + j, 2] = bg[y, c0 + j, 2] + (g20 * e0 + g21 * e1 + g22 * e2)
 
 
 contact_shading_gains = _jit(_contact_shading_gains)
@@ -393,3 +400,20 @@ def _apply_transmission(img, cov, opacity):  # pragma: no cover - compiled
 
 
 apply_transmission = _jit(_apply_transmission)
+
+
+def _noisy_uint8(img, bank, start):  # pragma: no cover - compiled
+    """cv2.convertScaleAbs(img + bank[start:start + img.size]) in one pass, bit for bit: the
+    float32 sum, its magnitude rounded half to even, saturated to [0, 255]; ``img`` (H, W, 3)
+    float32 is left as it is. Exact operations only."""
+    h, w, c = img.shape
+    out = np.empty((h, w, c), np.uint8)
+    flat = img.reshape(-1)
+    o = out.reshape(-1)
+    for i in range(flat.size):
+        v = np.rint(abs(flat[i] + bank[start + i]))
+        o[i] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
+    return out
+
+
+noisy_uint8 = _jit(_noisy_uint8)

@@ -279,10 +279,9 @@ class FastRenderer:
             if cached is None or cached[0].shape != markers.shape or not np.array_equal(cached[0], markers):
                 cached = (markers.copy(), self.optics(self.background.copy(), markers))
                 self._no_contact = cached
-            return self.camera(cached[1].copy(), rng)
-        img = self.background.copy()
-        self._add_contact_shading(img, state.height_mm)
-        return self.finish(img, markers, rng)
+            # (the compiled camera pass leaves its input as it is: no copy of the cached frame)
+            return self.camera(cached[1] if self._camera_fused else cached[1].copy(), rng)
+        return self.finish(self._shaded(state.height_mm), markers, rng)
 
     def finish(self, img: np.ndarray, markers: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Markers, optics blur and camera noise on a shaded float32 frame; returns uint8.
@@ -306,36 +305,68 @@ class FastRenderer:
         return img
 
     def camera(self, img: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """Camera noise (in place) and rounding to uint8 of an optical float32 frame."""
+        """Camera noise and rounding to uint8 of an optical float32 frame (the NumPy path adds
+        the noise in place; the compiled one leaves ``img`` as it is)."""
         cfg = self.config
         if rng is not None and cfg.noise_std_dn > 0:
             size = img.size
             start = int(rng.integers(0, self._noise_bank.size - size))
+            if self._camera_fused and img.flags.c_contiguous:
+                return kernels.noisy_uint8(img, self._noise_bank, start)  # the same bits, one pass
             img += self._noise_bank[start : start + size].reshape(img.shape)
         return cv2.convertScaleAbs(img)  # round, saturate to [0, 255]
 
-    def _add_contact_shading(self, img: np.ndarray, height_mm: np.ndarray) -> None:
-        """Add the change of LED shading caused by the deformation (in place, bounding box only)."""
-        # Deformations below 1 um change the shading by well under 1 DN: skip them.
+    @property
+    def _camera_fused(self) -> bool:
+        return kernels.AVAILABLE and self.fused
+
+    def _shaded(self, height_mm: np.ndarray) -> np.ndarray:
+        """The background with the deformation's shading added, a new (H, W, 3) float32 frame."""
+        if kernels.AVAILABLE and self.fused:
+            img = np.empty_like(self.background)
+            if self._add_contact_shading(img, height_mm, background=self.background):
+                return img  # the background's copy and the shading in one pass
+        img = self.background.copy()
+        self._add_contact_shading(img, height_mm)
+        return img
+
+    def _shading_box(self, height_mm: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Rows r0:r1, columns c0:c1 holding every deformation of 1 um or more (+ 2 px), or None:
+        deformations below 1 um change the shading by well under 1 DN."""
         active = height_mm > 1e-3
         rows = np.flatnonzero(active.any(axis=1))
         if rows.size == 0:
-            return
+            return None
         cols = np.flatnonzero(active.any(axis=0))
         h, w = self._shape
-        r0, r1 = max(rows[0] - 2, 0), min(rows[-1] + 3, h)
-        c0, c1 = max(cols[0] - 2, 0), min(cols[-1] + 3, w)
-        box = (slice(r0, r1), slice(c0, c1))
-        if kernels.AVAILABLE and self.fused and r1 - r0 >= 2 and c1 - c0 >= 2:
+        return max(rows[0] - 2, 0), min(rows[-1] + 3, h), max(cols[0] - 2, 0), min(cols[-1] + 3, w)
+
+    def _add_contact_shading(self, img: np.ndarray, height_mm: np.ndarray,
+                             background: np.ndarray | None = None) -> bool:
+        """Add the change of LED shading caused by the deformation (in place, bounding box only).
+
+        ``background``: write ``background`` plus the change into ``img`` instead (the compiled
+        pass only; then False, with ``img`` untouched, where that pass does not run)."""
+        box = self._shading_box(height_mm)
+        compiled = box is not None and kernels.AVAILABLE and self.fused and box[1] - box[0] >= 2 \
+            and box[3] - box[2] >= 2
+        if background is not None and not compiled:
+            return False
+        if box is None:
+            return True
+        r0, r1, c0, c1 = box
+        if compiled:
             # One compiled pass over three factored weight maps (the NumPy passes below to the
             # rounding level: the products in another order).
             p = self.config.pixel_pitch_mm
             kernels.contact_shading_gains(np.ascontiguousarray(height_mm), r0, r1, c0, c1, np.float32(p),
                                           np.float32(2.0 * p), self._led_dir, self._shade0, self._channel_gain,
-                                          self._fv, img)
-            return
+                                          self._fv, img if background is None else background, img)
+            return True
+        box = (slice(r0, r1), slice(c0, c1))
         d_shade = self._shading(height_mm[box]) - self._shade0[:, None, None]  # (3 LEDs, h, w)
         vig = self._vignette[box]
         for c in range(3):
             wts = self._weights[c][:, box[0], box[1]]
             img[box[0], box[1], c] += (wts[0] * d_shade[0] + wts[1] * d_shade[1] + wts[2] * d_shade[2]) * vig
+        return True
