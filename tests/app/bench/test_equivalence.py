@@ -367,3 +367,27 @@ def test_compiled_camera_pass_equals_noise_and_convert_scale_abs_bit_for_bit():
         r.fused = False
         np.testing.assert_array_equal(a, r.camera(img.copy(), np.random.default_rng(k)))
     r.fused = True
+
+
+def test_compiled_relief_imprint_equals_the_numpy_passes_bit_for_bit():
+    from aerotact.sensors.gelsight import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(6)
+    cfg = GelSightConfig()
+    tile = make_texture("diamond_vinyl", np.random.default_rng(7), 40.0, cfg.pixel_pitch_mm)
+    for span_scale in (1.0, 1e-6, 0.0):
+        t32 = sample_patch(tile, cfg.pixel_pitch_mm, (11.0, 7.0), 0.2, cfg.shape, cfg.pixel_pitch_mm)[40:150, 60:200]
+        t32 = (t32.min() + span_scale * (t32 - t32.min())).astype(np.float32)
+        p_hertz = (rng.uniform(0, 2e5, t32.shape) * (rng.uniform(size=t32.shape) > 0.2)).astype(np.float32)
+        t_max, span, p_full = float(t32.max()), float(np.ptp(t32)), 1.3e5
+        table_l = np.linspace(t_max - span, t_max, 33, dtype=np.float32)
+        table_mean = np.maximum(t32.reshape(-1)[None, ::7], table_l[:, None]).mean(axis=1)
+        level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
+        imprint = np.maximum(t32, level) - np.interp(level, table_l, table_mean).astype(np.float32)
+        f = np.float32
+        got_level, got_imprint = kernels.relief_imprint(t32, p_hertz, f(p_full), f(t_max), f(span),
+                                                        table_l.astype(np.float64), table_mean.astype(np.float64))
+        np.testing.assert_array_equal(got_level.view(np.uint32), level.view(np.uint32))
+        np.testing.assert_array_equal(got_imprint.view(np.uint32), imprint.view(np.uint32))

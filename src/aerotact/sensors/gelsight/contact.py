@@ -465,14 +465,20 @@ class GelContactModel:
                     slopes = np.hypot(gx[inside], gy[inside])
                 slope = float(np.percentile(slopes, 90.0))
                 p_full = 0.5 * cfg.effective_modulus_pa * max(slope, 1e-6)
-                # Lowest relief level the gel reaches: L = t_max - (p / p_full) span.
-                level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
-                touched = np.maximum(t32, level)  # gel profile: the relief above L, bridged below
                 # Keep the mean deformation the Hertz one: subtract E[max(t, L)] over the contact
                 # relief distribution (tabulated in L), so the texture only adds local relief.
                 table_l = np.linspace(t_max - span, t_max, 33, dtype=np.float32)
                 table_mean = np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)
-                imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
+                if fused:
+                    # (the passes below in one, bit for bit)
+                    f = np.float32
+                    level, imprint = kernels.relief_imprint(t32, p_hertz, f(p_full), f(t_max), f(span),
+                                                            table_l.astype(np.float64), table_mean.astype(np.float64))
+                else:
+                    # Lowest relief level the gel reaches: L = t_max - (p / p_full) span.
+                    level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
+                    touched = np.maximum(t32, level)  # gel profile: the relief above L, bridged below
+                    imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
                 sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
                 if sigma_px > 0.05:
                     if fused:

@@ -417,3 +417,72 @@ def _noisy_uint8(img, bank, start):  # pragma: no cover - compiled
 
 
 noisy_uint8 = _jit(_noisy_uint8)
+
+
+def _interp_index(x, xp, guess):  # pragma: no cover - compiled
+    """The largest j with xp[j] <= x (-1 below xp[0], len(xp) above xp[-1]) for a non-decreasing
+    xp: NumPy's interp search, trying ``guess`` and the interval after it first."""
+    n = xp.shape[0]
+    if x > xp[n - 1]:
+        return n
+    if x < xp[0]:
+        return -1
+    if x == xp[n - 1]:
+        return n - 1
+    if 0 <= guess < n - 1 and xp[guess] <= x < xp[guess + 1]:
+        return guess
+    if 0 <= guess < n - 2 and xp[guess + 1] <= x < xp[guess + 2]:
+        return guess + 1
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cover - compiled
+    """The relief level the gel reaches and the imprint of ``GelContactModel._normal_fields`` in
+    one pass, bit for bit: level = t_max - clip(p / p_full, 0, 1) span and max(t, level) in float32
+    (the float32 casts of the Python constants), minus np.interp(level, xp, fp) in float64 as
+    NumPy's interp computes it (its slopes table, its search, its special cases), rounded to
+    float32. Exact operations only. Returns (level, imprint), float32 (h, w) each."""
+    h, w = t.shape
+    n = xp.shape[0]
+    slopes = np.empty(n - 1)
+    for k in range(n - 1):
+        slopes[k] = (fp[k + 1] - fp[k]) / (xp[k + 1] - xp[k])
+    level = np.empty((h, w), np.float32)
+    imprint = np.empty((h, w), np.float32)
+    zero, one = np.float32(0.0), np.float32(1.0)
+    k = 0
+    for i in range(h):
+        for j in range(w):
+            q = p_hertz[i, j] / p_full
+            q = min(max(q, zero), one)
+            lv = t_max - q * span
+            level[i, j] = lv
+            x = np.float64(lv)
+            k = _interp_index(x, xp, k)
+            if k == -1:
+                y = fp[0]
+            elif k >= n - 1:
+                y = fp[n - 1]
+            elif xp[k] == x:
+                y = fp[k]
+            else:
+                s = slopes[k]
+                y = s * (x - xp[k]) + fp[k]
+                if np.isnan(y):
+                    y = s * (x - xp[k + 1]) + fp[k + 1]
+                    if np.isnan(y) and fp[k] == fp[k + 1]:
+                        y = fp[k]
+            tv = t[i, j]
+            imprint[i, j] = (tv if tv > lv else lv) - np.float32(y)  # noqa: FURB136 - as np.maximum
+    return level, imprint
+
+
+_interp_index = _jit(_interp_index)
+relief_imprint = _jit(_relief_imprint)
