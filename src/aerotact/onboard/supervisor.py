@@ -198,7 +198,12 @@ class Supervisor:
     def tactile_frame(self, image: np.ndarray, valid: bool) -> None:
         """A tactile frame as the pipeline processes it: not frozen, trackable."""
         c = self.config
-        self._frozen = self._frozen + 1 if self._img_last is not None and np.array_equal(image, self._img_last) else 0
+        last = self._img_last
+        # (a sparse grid of pixels first: two frames with camera noise differ there at once)
+        arrays = isinstance(image, np.ndarray) and isinstance(last, np.ndarray) and image.shape == last.shape
+        same = last is not None and (not arrays or np.array_equal(image[::16, ::16], last[::16, ::16])) \
+            and np.array_equal(image, last)
+        self._frozen = self._frozen + 1 if same else 0
         self._img_last = image
         self._invalid = 0 if valid else self._invalid + 1
         if "tactile" not in self.unhealthy:
