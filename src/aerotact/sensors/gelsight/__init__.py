@@ -30,6 +30,7 @@ from aerotact.sensors.gelsight.sensor import GelSightModel, GelTruth
 from aerotact.sensors.gelsight.textures import (
     TEXTURE_NAMES,
     TEXTURES,
+    TexturePatch,
     make_texture,
     sample_patch,
     texture_class_id,
@@ -51,6 +52,7 @@ __all__ = [
     "GelTruth",
     "TEXTURES",
     "TEXTURE_NAMES",
+    "TexturePatch",
     "make_texture",
     "sample_patch",
     "texture_class_id",

@@ -28,6 +28,8 @@ Functions
 make_texture(name, rng, size_mm, pitch_mm) -> (H, W) float32 height map, mm
 sample_patch(panel_mm, panel_pitch_mm, centre_mm, rotation_rad, shape_px, pitch_mm)
     -> the patch the sensor view sees (bilinear, wrapping: the panel is periodic)
+TexturePatch(same arguments)
+    -> that patch sampled on demand, a box at a time (what a flight's camera hands the mechanics)
 
 Panel coordinates: mm from the panel's pixel-(0, 0) corner, x along columns, y along rows,
 as seen from the sensor (so a wall seen from the front appears mirrored; irrelevant for
