@@ -269,16 +269,24 @@ _POW2_NEG = (2.0 ** -np.arange(127.0)).astype(np.float32)  # 2^-n, n = 0..126
 def _exp_neg(x, pow2):  # pragma: no cover - compiled
     """exp of a float32 x <= 0, within 1 ulp down to 2^-126 (0 below; NumPy: 2.1 ulp): x = n ln2 + r,
     |r| <= ln2 / 2, exp r by its degree-7 minimax polynomial (Cephes' coefficients), times 2^n
-    from the table ``pow2``."""
+    (``pow2`` = the table of 2^-m, m = 0..126, which the selects below reproduce; kept as the
+    argument for the callers)."""
     f32 = np.float32
+    one = f32(1.0)
     n = np.floor(x * f32(1.44269504088896341) + f32(0.5))
-    if n < f32(-126.0):
-        return f32(0.0)
+    under = n < f32(-126.0)
+    n = max(n, f32(-126.0))
     r = x - n * f32(0.693359375) - n * f32(-2.12194440e-4)
     z = r * r
     y = (((((f32(1.9875691500e-4) * r + f32(1.3981999507e-3)) * r + f32(8.3334519073e-3)) * r
            + f32(4.1665795894e-2)) * r + f32(1.6666665459e-1)) * r + f32(5.0000001201e-1)) * z + r + f32(1.0)
-    return y * pow2[np.int64(-n)]
+    # 2^n, n = -m, from the bits of m by selects (exact powers of two: the value of pow2[m]),
+    # so that the compiler vectorises the loop (a table lookup is a gather)
+    m = np.int32(-n)
+    s = ((f32(0.5) if m & 1 else one) * (f32(0.25) if m & 2 else one) * (f32(2.0**-4) if m & 4 else one)
+         * (f32(2.0**-8) if m & 8 else one) * (f32(2.0**-16) if m & 16 else one)
+         * (f32(2.0**-32) if m & 32 else one) * (f32(2.0**-64) if m & 64 else one))
+    return f32(0.0) if under else y * s
 
 
 _asin01 = _jit(_asin01)
