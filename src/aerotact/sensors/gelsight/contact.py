@@ -482,10 +482,10 @@ class GelContactModel:
                 sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
                 if sigma_px > 0.05:
                     if fused:
-                        # Blurred as a crop: the imprint is zero outside the disc, and the box
-                        # holds the blur's reach around it, so mirroring the box's border
-                        # (REFLECT_101, as OpenCV does at the view's edges) mirrors zeros except
-                        # where the box is the view's edge. The same sums as the whole-view blur,
+                        # Blurred as a crop: only the disc's pixels are used, and the box holds
+                        # the blur's reach around the disc, so the blur of a disc pixel reads the
+                        # box's mirrored border (REFLECT_101) only where the box is the view's
+                        # edge, as the whole-view blur does there. The same sums as that blur,
                         # rounded at other SIMD lanes (1 ulp apart).
                         imprint = cv2.GaussianBlur(imprint, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT_101)
                     else:
