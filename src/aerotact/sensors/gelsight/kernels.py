@@ -1,26 +1,36 @@
-"""Compiled per-pixel passes of the fast GelSight model (numba), equal to NumPy bit for bit.
+"""Compiled per-pixel passes of the fast GelSight model (numba).
 
 The contact mechanics and the LED shading are chains of some 20-40 NumPy passes over the
-320 x 240 view, each reading and writing a 300 kB float32 temporary. Here the passes that
-use only IEEE-exact operations (+, -, *, /, sqrt, min, max: correctly rounded in any
-implementation) are fused into one loop per pixel, in float32, in NumPy's order of
-operations and with NumPy's casts of the Python constants (a Python float meets a float32
-array as float32). Transcendentals (``arcsin``, ``exp``, ``hypot``) stay NumPy calls: NumPy
-evaluates them with its own SIMD routines, which a compiled loop would not reproduce to the
-last bit. No fused multiply-add: numba leaves it off without ``fastmath``.
+320 x 240 view, each reading and writing a 300 kB float32 temporary; here they are fused into
+loops per pixel, in float32, with NumPy's casts of the Python constants (a Python float meets
+a float32 array as float32). No fused multiply-add: numba leaves it off without ``fastmath``,
+so every pass is a fixed sequence of IEEE operations (the same seed, the same bits).
+
+Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the reference):
+
+- bit for bit with the NumPy passes (exact operations only: +, -, *, /, sqrt, min, max, and
+  NumPy's own search for ``interp``): ``hertz_height_parts``/``hertz_height_combine``,
+  ``hertz_pressure``, ``slope_inside``, ``marker_coverage``, ``contact_shading``,
+  ``relief_imprint``, ``noisy_uint8``;
+- to the rounding level (issue 18's second step; the flights' statistics over 10 seeds before
+  and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
+  within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
+  order), ``apply_transmission`` (one product instead of OpenCV's passes), ``affine_bilinear``
+  (exact bilinear weights instead of OpenCV's 1/32-px tables).
 
 ``AVAILABLE`` is False where numba does not import (then the callers use their NumPy
-passes, which give the same arrays); ``tests/app/bench/test_equivalence.py`` checks both
-paths against each other. ``cache=True`` keeps the machine code between processes (the
-first call of a fresh install compiles: about a second per kernel, see docs/performance.md).
+passes); ``tests/app/bench/test_equivalence.py`` checks both paths against each other.
+``cache=True`` keeps the machine code between processes (the first call of a fresh install
+compiles: about a second per kernel, see docs/performance.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "contact_shading", "hertz_height_combine", "hertz_height_parts", "hertz_pressure",
-           "marker_coverage", "slope_inside"]
+__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_shading", "contact_shading_gains",
+           "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
+           "noisy_uint8", "relief_imprint", "slope_inside"]
 
 try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e.g. a new Python)
     import numba as _nb
