@@ -52,8 +52,9 @@ print(json.dumps(out))
 def _start(name: str, src: Path, seeds, sources, nice: int) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
     arg = json.dumps({"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS)})
+    pre = (lambda: os.nice(nice)) if nice else None  # the child's niceness (no threads here)
     return subprocess.Popen([sys.executable, "-c", _RUNNER, arg], env=env, stdout=subprocess.PIPE, text=True,
-                            preexec_fn=(lambda: os.nice(nice)) if nice else None)
+                            preexec_fn=pre)  # noqa: PLW1509
 
 
 def _finish(p: subprocess.Popen, name: str) -> list[dict]:

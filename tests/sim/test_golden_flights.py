@@ -21,9 +21,17 @@ import os
 
 import pytest
 
-from .golden_flights import GOLDEN, REFERENCE, push_configs, push_summary, reference_summary, regenerate
 from aerotact.config import build_config
 from aerotact.sim import fly
+
+from .golden_flights import (
+    GOLDEN,
+    REFERENCE,
+    push_configs,
+    push_summary,
+    reference_summary,
+    regenerate,
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
