@@ -27,8 +27,6 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from aerotact.app.cache import ArtifactCache
 from aerotact.files import staged_files
 from aerotact.jsonable import jsonable
@@ -195,6 +193,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         classification_metrics,
         export_onnx,
         parse_input_size,
+        predict_split,
         train_classifier,
     )
 
@@ -256,8 +255,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     onnx_path = pt_path.with_suffix(".onnx")
     net = OnnxTextureModel(onnx_path, min(2, os.cpu_count() or 1))
     sp = ds["test"]
-    probs = np.concatenate([net.predict_proba(np.stack([sp.frame(i) for i in range(lo, min(len(sp), lo + 64))]))
-                            for lo in range(0, len(sp), 64)])
+    probs = predict_split(net, sp)
     test = classification_metrics(sp.labels, probs.argmax(1), ds.classes)
     timing["texture_model"] = time.perf_counter() - t0
     progress.done("texture_model", timing["texture_model"])

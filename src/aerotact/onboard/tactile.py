@@ -33,7 +33,8 @@ class TactilePipeline:
         Fitted on features of ``config.n_markers`` markers.
     config : TactileConfig
     recognizer : TextureRecognizer, optional
-        Run on every frame (it is reset first).
+        Run on every frame (it is reset first); a referenced model reads each frame relative to
+        ``reference``, the tracker's no-contact frame.
     """
 
     def __init__(self, reference: np.ndarray, estimator, config: TactileConfig, recognizer=None):
@@ -47,6 +48,8 @@ class TactilePipeline:
         self.recognizer = recognizer
         if recognizer is not None:
             recognizer.reset()
+            if getattr(recognizer, "referenced", False):
+                recognizer.set_reference(reference)
 
     @property
     def in_contact(self) -> bool:

@@ -56,5 +56,5 @@ def test_only_the_splits_loaded_are_verified_and_old_format_refused(tmp_path, sp
     _tamper(path, lambda f: f["train"]["label"].__setitem__(0, 6))
     assert len(td.load_dataset(path, splits=["val"])["val"]) == len(split)
     _tamper(path, lambda f: f.attrs.__setitem__("format", "aerotact.texture-dataset/1"))
-    with pytest.raises(ValueError, match="format 'aerotact.texture-dataset/1'.*reads 'aerotact.texture-dataset/2'"):
+    with pytest.raises(ValueError, match="format 'aerotact.texture-dataset/1'.*reads 'aerotact.texture-dataset/3'"):
         td.load_dataset(path, splits=["val"])

@@ -26,7 +26,10 @@ def test_onnx_matches_eager_and_checks(tiny_model, onnx_path):
     clf, _, _, va = tiny_model
     om = OnnxTextureModel(onnx_path, num_threads=1, classes=TEXTURE_CLASSES)
     frames = np.stack([va.frame(i) for i in range(len(va))])
-    assert np.abs(om.predict_proba(frames) - clf.predict_proba(frames)).max() < 1e-4
+    ref = va.reference(0)
+    assert np.abs(om.predict_proba(frames, reference=ref) - clf.predict_proba(frames, reference=ref)).max() < 1e-4
+    assert om.input_mode == "difference" and om.referenced
+    om.set_reference(ref)
     assert om.input_size == (32, 40) and om.classes == TEXTURE_CLASSES
     with pytest.raises(ValueError, match="classes"):
         OnnxTextureModel(onnx_path, classes=("none", "x"))
@@ -36,8 +39,8 @@ def test_onnx_matches_eager_and_checks(tiny_model, onnx_path):
         om.predict_proba(frames.astype(np.float64))
     with pytest.raises(ValueError, match="does not match"):
         om.predict_proba(np.zeros((100, 100, 3), np.uint8))
-    rec = TextureRecognizer(onnx_path)
-    est = rec.update(frames[0], 0.0)
+    rec = TextureRecognizer(onnx_path, reference=ref)
+    est = rec.update(ref, 0.0)
     assert est.probs.shape == (C,) and est.texture == "none" and est.lambda_ == 0
     with pytest.raises(ValueError, match="one frame"):
         rec.update(frames)
@@ -62,7 +65,8 @@ def test_onnx_checksum_covers_network_and_header(onnx_path, tmp_path):
 
     m = onnx.load(str(onnx_path))
     meta = {p.key: p.value for p in m.metadata_props}
-    assert meta["format"] == '"aerotact.texture-model/2"' and len(meta["sha256"]) == 66  # JSON text
+    assert meta["format"] == '"aerotact.texture-model/3"' and len(meta["sha256"]) == 66  # JSON text
+    assert meta["input_mode"] == '"difference"'
     init = m.graph.initializer[0]
     raw = bytearray(onnx.numpy_helper.to_array(init).astype(np.float32).tobytes())
     raw[:4] = np.float32(1.2345).tobytes()

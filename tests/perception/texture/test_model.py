@@ -29,7 +29,8 @@ def test_save_load_roundtrip(tiny_model):
     clf.save(d / "m.pt")
     back = TextureClassifier.load(d / "m.pt", classes=TEXTURE_CLASSES, input_size=(32, 40))
     frames = np.stack([va.frame(i) for i in range(len(va))])
-    p0, p1 = clf.predict_proba(frames), back.predict_proba(frames)
+    ref = va.reference(0)
+    p0, p1 = clf.predict_proba(frames, reference=ref), back.predict_proba(frames, reference=ref)
     np.testing.assert_allclose(p0, p1, atol=1e-6)
     assert p0.shape == (len(va), C) and np.allclose(p0.sum(1), 1, atol=1e-5)
     assert back.input_size == (32, 40) and back.mean == clf.mean
@@ -52,7 +53,7 @@ def test_model_file_checksum_format_and_planted_pickle(tiny_model, tmp_path):
     clf.save(path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.pt"]  # no temporary file left
     d = torch.load(path, weights_only=True)
-    assert d["format"] == "aerotact.texture-model/2" and len(d["sha256"]) == 64
+    assert d["format"] == "aerotact.texture-model/3" and len(d["sha256"]) == 64
     for name, edit, match in (
         ("weights", lambda d: d["state_dict"]["fc.bias"].add_(1e-3), "fails its checksum"),
         ("header", lambda d: d.update(mean=[0.4, 0.5, 0.5]), "fails its checksum"),
@@ -66,7 +67,7 @@ def test_model_file_checksum_format_and_planted_pickle(tiny_model, tmp_path):
             TextureClassifier.load(bad)
         assert str(bad) in str(e.value)
 
-    torch.save({"format": "aerotact.texture-model/2", "state_dict": RunsOnUnpickle(tmp_path / "pwned")},
+    torch.save({"format": "aerotact.texture-model/3", "state_dict": RunsOnUnpickle(tmp_path / "pwned")},
                tmp_path / "evil.pt")
     with pytest.raises(ValueError, match="not a texture model file"):
         TextureClassifier.load(tmp_path / "evil.pt")

@@ -246,7 +246,8 @@ class Fixtures:
         calib = np.stack(self.frames[::6] + [self.reference_frame])
         int8 = self.workdir / f"texture_{tag}_int8.onnx"
         if not int8.is_file():
-            quantize_onnx(fp32, int8, calib, mode="static")
+            ref = self.reference_frame if models["eager"].referenced else None
+            quantize_onnx(fp32, int8, calib, mode="static", reference=ref)
         models["onnx"], models["onnx_int8"] = fp32, int8
         cache[hw] = models
         return models

@@ -152,6 +152,10 @@ def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
                 f"texture_onnx_{tag}{sfx}": OnnxTextureModel(models["onnx"], num_threads=k),
                 f"texture_onnx_int8_{tag}{sfx}": OnnxTextureModel(models["onnx_int8"], num_threads=k),
             }
+            for mdl in fns.values():
+                # the in-loop path: each frame against the sensor's reference, kept resized
+                if mdl.referenced:
+                    mdl.set_reference(fx.reference_frame)
             calls = {name: (lambda i, mdl=mdl: mdl.predict_proba(frames[i % n])) for name, mdl in fns.items()}
             # one thread: pinned to the flight CPU; all threads: the whole machine
             with pinned(ctx.cpu if k == 1 else None, threads=k):

@@ -31,8 +31,16 @@ pattern, background) are the hardware and are shared by all splits.
 **Contact sequences** (:func:`generate_sequences`): consecutive 30 Hz frames of one press --
 approach, ramp, a hold of about 5 N with force ripple, shear and slow sliding (blur), release.
 
-**Storage**: HDF5, ``format`` attribute ``aerotact.texture-dataset/2``; per split a group with
-``image`` (variable-length uint8: the encoded JPEG or PNG of the RGB frame), ``label`` (int8,
+**Sensor variation and references**: each simulated sensor instance draws its marker layout
+(spacing 25-35 px, dot size, darkness, missing markers; ``TextureGenConfig``); a fraction of the
+frames is carried onto real no-contact backgrounds (``backgrounds``: the taxim package's
+GelSight and GelSight Mini, or a folder; ``real``). Every frame is stored with its sensor's
+no-contact reference (own camera noise, a small lighting drift), which the referenced model
+reads it relative to.
+
+**Storage**: HDF5, ``format`` attribute ``aerotact.texture-dataset/3``; per split a group with
+``image`` (variable-length uint8: the encoded JPEG or PNG of the RGB frame), ``reference``
+(the same for its no-contact reference), ``label`` (int8,
 index in ``classes``) and the per-frame metadata listed in :data:`META_FIELDS`; file attributes
 ``classes`` (JSON), ``frame_shape`` and ``meta`` (JSON: generator config, seeds, package
 version). The root and each split carry a ``sha256`` attribute (``datasets.storage``) over
@@ -65,10 +73,15 @@ from aerotact.datasets.texture.dataset import (
 from aerotact.datasets.texture.folder import load_image_folder, load_texture_data
 from aerotact.datasets.texture.frames import decode_frame, encode_frame, motion_blur
 from aerotact.datasets.texture.generate import generate_dataset, generate_split
+from aerotact.datasets.texture.real import TAXIM_SENSORS, RealPresses, load_backgrounds, taxim_presses
 from aerotact.datasets.texture.sequences import ContactSequence, generate_sequences
 
 __all__ = [
     "DATASET_FORMAT",
+    "TAXIM_SENSORS",
+    "RealPresses",
+    "load_backgrounds",
+    "taxim_presses",
     "META_FIELDS",
     "NONE_FORCE_N",
     "SPLITS",

@@ -50,6 +50,7 @@ META_FIELDS = {
     "gain": (np.float32, ()),
     "noise_std": (np.float32, ()),
     "sensor_seed": (np.int32, ()),
+    "background": (np.int16, ()),
 }
 
 
@@ -84,6 +85,28 @@ class TextureGenConfig(BlockConfig):
         "jpeg", description="Frame storage: 'jpeg' (quality jpeg_quality, ~26 kB a frame at 95, docs/texture.md) "
         "or 'png' (lossless, ~5x larger).")
     jpeg_quality: int = Field(95, ge=50, le=100, description="[1] JPEG quality of the stored frames.")
+    sensor_variation: bool = Field(
+        True, description="Vary the marker layout per simulated sensor instance (spacing, dot size, darkness, "
+        "missing markers; the ranges below), as sensors differ from each other; False: every instance is the "
+        "default GelSightConfig.")
+    marker_spacing_px_range: tuple[float, float] = Field(
+        (25.0, 35.0), description="[px] Marker grid spacing U(lo, hi) of a varied sensor instance (the default "
+        "sensor: 31 px).")
+    marker_radius_fraction_range: tuple[float, float] = Field(
+        (0.12, 0.24), description="[1] Marker dot radius U(lo, hi) as a fraction of the spacing (default sensor: "
+        "0.19).")
+    marker_darkness_range: tuple[float, float] = Field(
+        (0.4, 1.0), description="[1] Marker opacity U(lo, hi) times the default sensor's (0.72, 0.74, 0.67).")
+    missing_marker_max: float = Field(0.15, ge=0, lt=1, description="[1] A varied sensor instance lacks a "
+                                      "fraction U(0, max) of its markers (worn or unprinted dots).")
+    backgrounds: tuple[str, ...] = Field(
+        (), description="Real no-contact frames the simulated contacts are also laid on: 'taxim:gelsight_mini', "
+        "'taxim:gelsight' (the taxim package's real sensors) or folders of PNG/JPEG frames "
+        "(datasets.texture.real). Empty: the simulated sensors' own backgrounds only.")
+    background_fraction: float = Field(0.5, ge=0, le=1, description="[1] Fraction of frames laid on one of "
+                                       "`backgrounds` (when given).")
+    reference_drift: float = Field(0.03, ge=0, lt=1, description="[1] Lighting drift between a frame and its "
+                                   "no-contact reference: the frame's gain U(1 - d, 1 + d) times the reference's.")
 
     @field_validator("force_range_n")
     @classmethod
@@ -99,6 +122,14 @@ class TextureGenConfig(BlockConfig):
         lo, hi = value
         if not (0 < lo <= hi):
             raise ValueError(f"gain_range={value} must satisfy 0 < lo <= hi")
+        return value
+
+    @field_validator("marker_spacing_px_range", "marker_radius_fraction_range", "marker_darkness_range")
+    @classmethod
+    def _ordered_positive(cls, value: tuple[float, float]) -> tuple[float, float]:
+        lo, hi = value
+        if not (0 < lo <= hi):
+            raise ValueError(f"{value} must satisfy 0 < lo <= hi")
         return value
 
     @field_validator("none_mix")

@@ -17,7 +17,7 @@ from aerotact.types import TEXTURE_CLASSES
 
 __all__ = ["DATASET_FORMAT", "SPLITS", "TextureDataset", "TextureSplit", "load_dataset", "save_dataset"]
 
-DATASET_FORMAT = "aerotact.texture-dataset/2"
+DATASET_FORMAT = "aerotact.texture-dataset/3"
 SPLITS = ("train", "val", "test")
 
 
@@ -37,6 +37,10 @@ class TextureSplit:
         The random stream of this split (``[seed, split_code]``), empty for real data.
     sources : list of str
         File paths (real data) or empty.
+    references : list of 1-D uint8 arrays
+        Per frame, the encoded no-contact frame of its sensor (taken at start, as the tracker's
+        reference): what a referenced model reads the frame relative to. Frames of one real
+        sensor share one array.
     """
 
     images: list
@@ -44,6 +48,7 @@ class TextureSplit:
     meta: dict = field(default_factory=dict)
     seed: list = field(default_factory=list)
     sources: list = field(default_factory=list)
+    references: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return int(len(self.labels))
@@ -51,6 +56,19 @@ class TextureSplit:
     def frame(self, i: int) -> np.ndarray:
         """Decoded frame ``i``: (H, W, 3) uint8 RGB."""
         return decode_frame(self.images[i])
+
+    def reference(self, i: int) -> np.ndarray:
+        """The no-contact reference of frame ``i``: (H, W, 3) uint8 RGB.
+
+        Raises
+        ------
+        ValueError
+            The split has no references (ImageFolder without ``reference.png``).
+        """
+        if not self.references:
+            raise ValueError("this split has no no-contact reference frames (an ImageFolder needs ROOT/reference.png,"
+                             " the sensor's frame with nothing touching); a referenced model cannot read it")
+        return decode_frame(self.references[i])
 
     def counts(self, n_classes: int = len(TEXTURE_CLASSES)) -> np.ndarray:
         """Frames per class, (n_classes,) int."""
@@ -82,9 +100,11 @@ class TextureDataset:
         return self.splits[name]
 
 
-def _split_arrays(images, labels, meta: dict) -> list:
-    """A split's arrays in checksum order: every encoded frame, the labels, the metadata columns."""
-    return [*((f"image/{i}", b) for i, b in enumerate(images)), ("label", labels), *sorted(meta.items())]
+def _split_arrays(images, labels, meta: dict, references=()) -> list:
+    """A split's arrays in checksum order: every encoded frame, the labels, the metadata columns,
+    every encoded reference."""
+    return [*((f"image/{i}", b) for i, b in enumerate(images)), ("label", labels), *sorted(meta.items()),
+            *((f"reference/{i}", b) for i, b in enumerate(references))]
 
 
 def save_dataset(ds: TextureDataset, path: str | Path) -> None:
@@ -110,9 +130,14 @@ def save_dataset(ds: TextureDataset, path: str | Path) -> None:
             meta = {k: np.asarray(v) for k, v in sp.meta.items()}
             for k, v in meta.items():
                 g.create_dataset(k, data=v)
+            refs = [np.asarray(b, np.uint8) for b in sp.references]
+            if refs:
+                r = g.create_dataset("reference", (len(refs),), dtype=vlen)
+                for i, b in enumerate(refs):
+                    r[i] = b
             g.attrs["seed"] = json.dumps(sp.seed)
             g.attrs["sources"] = json.dumps(sp.sources)
-            seal(g, _split_arrays(images, labels, meta))
+            seal(g, _split_arrays(images, labels, meta, refs))
 
 
 def load_dataset(path: str | Path, splits: Sequence[str] | None = None) -> TextureDataset:
@@ -138,9 +163,10 @@ def load_dataset(path: str | Path, splits: Sequence[str] | None = None) -> Textu
             g = f[name]
             images = list(g["image"][...])
             labels = g["label"][...]
-            meta = {k: g[k][...] for k in g.keys() if k not in ("image", "label")}
-            verify(g, _split_arrays(images, labels, meta), path, f"the {name} split")
+            meta = {k: g[k][...] for k in g.keys() if k not in ("image", "label", "reference")}
+            refs = list(g["reference"][...]) if "reference" in g else []
+            verify(g, _split_arrays(images, labels, meta, refs), path, f"the {name} split")
             out[name] = TextureSplit(images, labels.astype(np.int64), meta, json.loads(g.attrs.get("seed", "[]")),
-                                     json.loads(g.attrs.get("sources", "[]")))
+                                     json.loads(g.attrs.get("sources", "[]")), refs)
         return TextureDataset(out, tuple(json.loads(f.attrs["classes"])),
                               tuple(int(x) for x in f.attrs["frame_shape"]), json.loads(f.attrs["meta"]))

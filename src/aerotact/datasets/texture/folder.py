@@ -68,6 +68,26 @@ def _read_folder(root: Path, classes: Sequence[str], frame_shape) -> tuple[list,
     return images, labels, sources, shape
 
 
+def _read_reference(root: Path, shape) -> np.ndarray | None:
+    """``root/reference.png`` (or .jpg): the sensor's no-contact frame, encoded; None if absent.
+    ``ValueError`` when it is unreadable, grey or of another size than the frames."""
+    for ext in _IMAGE_EXT:
+        p = root / f"reference{ext}"
+        if p.is_file():
+            data = np.fromfile(p, np.uint8)
+            img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+            if img is None:
+                raise ValueError(f"could not read the reference frame {str(p)!r}")
+            if img.ndim != 3 or img.shape[2] != 3:
+                raise ValueError(f"the reference frame {str(p)!r} is not RGB (shape {img.shape}); it must be a frame "
+                                 "of the same sensor as the class folders")
+            if shape is not None and img.shape[:2] != tuple(shape):
+                raise ValueError(f"the reference frame {str(p)!r} is {img.shape[1]}x{img.shape[0]} px (W x H) but the "
+                                 f"frames are {shape[1]}x{shape[0]} px: take it with the same sensor and camera mode")
+            return data
+    return None
+
+
 def load_image_folder(
     root: str | Path,
     classes: Sequence[str] = TEXTURE_CLASSES,
@@ -79,7 +99,9 @@ def load_image_folder(
     """Real sensor frames in an ImageFolder layout -> a :class:`TextureDataset`.
 
     Layouts: ``root/<class>/*.png|jpg`` (split here, stratified, seeded) or
-    ``root/train/<class>/...`` with ``val`` and ``test`` beside it (used as given). Class
+    ``root/train/<class>/...`` with ``val`` and ``test`` beside it (used as given).
+    ``root/reference.png`` (the sensor's frame with nothing touching, as the tracker takes at
+    start) is the reference of every frame, which a referenced model needs. Class
     folders are named by ``classes`` (default ``TEXTURE_CLASSES``); every class must have
     images. Files are kept encoded (PNG/JPEG bytes as on disk) and decoded on use.
 
@@ -121,6 +143,9 @@ def load_image_folder(
             counts = {c: int(n) for c, n in zip(classes, np.bincount(lab, minlength=len(classes)))}
             _check_balance(f"split {name!r} of {str(root)!r}", counts, max_imbalance if name == "train" else None)
             splits[name] = TextureSplit(im, np.asarray(lab, np.int64), {}, [], src)
+        ref = _read_reference(root, shape)
+        for sp in splits.values():
+            sp.references = [ref] * len(sp) if ref is not None else []
         return TextureDataset(splits, tuple(classes), tuple(shape), meta)
     im, lab, src, shape = _read_folder(root, classes, None)
     if not im:
@@ -137,7 +162,9 @@ def load_image_folder(
         idx["val"] += list(ii[:nv])
         idx["test"] += list(ii[nv:nv + nt])
         idx["train"] += list(ii[nv + nt:])
-    splits = {s: TextureSplit([im[i] for i in ix], lab[ix], {}, [], [src[i] for i in ix])
+    ref = _read_reference(root, shape)
+    splits = {s: TextureSplit([im[i] for i in ix], lab[ix], {}, [], [src[i] for i in ix],
+                              [ref] * len(ix) if ref is not None else [])
               for s, ix in idx.items() if ix}
     meta.update(seed=seed, val_fraction=val_fraction, test_fraction=test_fraction)
     return TextureDataset(splits, tuple(classes), tuple(shape), meta)

@@ -30,8 +30,9 @@ def _chunk(args):
     for label, idx in items:
         rng = np.random.default_rng([int(seed), code, int(label), int(idx)])
         s = cfg.sensor_seeds[idx % len(cfg.sensor_seeds)]
-        img, meta = rig.sample(int(label), rng, s)
-        out.append((encode_frame(img, cfg.encoding, cfg.jpeg_quality), int(label), meta))
+        img, ref, meta = rig.sample(int(label), rng, s)
+        out.append((encode_frame(img, cfg.encoding, cfg.jpeg_quality), int(label), meta,
+                    encode_frame(ref, cfg.encoding, cfg.jpeg_quality)))
     return out
 
 
@@ -102,10 +103,10 @@ def generate_split(
         finally:
             if executor is None:
                 ex.close()
-    meta = {k: np.array([m[k] for _, _, m in rows], dtype=dt).reshape((len(rows),) + shp)
+    meta = {k: np.array([r[2][k] for r in rows], dtype=dt).reshape((len(rows),) + shp)
             for k, (dt, shp) in META_FIELDS.items()}
-    return TextureSplit(images=[b for b, _, _ in rows], labels=np.array([lab for _, lab, _ in rows], np.int64),
-                        meta=meta, seed=[int(seed), code])
+    return TextureSplit(images=[r[0] for r in rows], labels=np.array([r[1] for r in rows], np.int64),
+                        meta=meta, seed=[int(seed), code], references=[r[3] for r in rows])
 
 
 def generate_dataset(

@@ -14,8 +14,10 @@ from aerotact.datasets.texture.config import (
     TextureGenConfig,
 )
 from aerotact.datasets.texture.frames import motion_blur, photometric
+from aerotact.datasets.texture.real import composite_on_background, load_backgrounds
 from aerotact.sensors.gelsight.config import GelSightConfig
 from aerotact.sensors.gelsight.contact import GelContact
+from aerotact.sensors.gelsight.markers import MarkerGrid
 from aerotact.sensors.gelsight.sensor import GelSightModel
 from aerotact.sensors.gelsight.textures import make_texture, sample_patch
 from aerotact.types import TEXTURE_CLASSES
@@ -31,7 +33,9 @@ class TextureRig:
 
     def __init__(self, cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int):
         self.cfg, self.gel = cfg, gel
-        self.models = {s: _sensor(gel, int(s)) for s in cfg.sensor_seeds}
+        self.models = {s: _sensor(gel, int(s), cfg) for s in cfg.sensor_seeds}
+        self.clean_refs = {s: m.reference_frame(None) for s, m in self.models.items()}
+        self.backgrounds = [b for _, b in load_backgrounds(cfg.backgrounds, gel.shape)]
         self.tiles = {
             (cid, k): make_texture(
                 name, np.random.default_rng([seed, split_code, 7777, cid, k]), TILE_MM, gel.pixel_pitch_mm
@@ -45,8 +49,16 @@ class TextureRig:
         return sample_patch(self.tiles[(cid, k)], self.gel.pixel_pitch_mm, panel_mm, roll, self.gel.shape,
                             self.gel.pixel_pitch_mm)
 
-    def sample(self, label: int, rng: np.random.Generator, sensor_seed: int) -> tuple[np.ndarray, dict]:
-        """One frame of class ``label`` -> (RGB uint8 frame, metadata)."""
+    def reference(self, sensor_seed: int, gain: np.ndarray, noise: float,
+                  rng: np.random.Generator) -> np.ndarray:
+        """The sensor's no-contact frame as the camera would have taken it at start: its own
+        camera noise, and the frame's lighting ``gain`` divided by a drift U(1 -+ d)."""
+        drift = float(self.cfg.reference_drift)
+        g = gain / np.float32(rng.uniform(1 - drift, 1 + drift))
+        return photometric(self.models[sensor_seed].reference_frame(rng), g.astype(np.float32), noise, rng)
+
+    def sample(self, label: int, rng: np.random.Generator, sensor_seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+        """One frame of class ``label`` -> (RGB uint8 frame, its no-contact reference, metadata)."""
         cfg, gel = self.cfg, self.gel
         mu = gel.friction_coefficient
         if label == 0:
@@ -90,26 +102,61 @@ class TextureRig:
         else:
             blur = 0.0
         image = photometric(image, gain.astype(np.float32), noise, rng)
+        reference = self.reference(sensor_seed, gain.astype(np.float32), noise, rng)
+        bg = -1
+        if self.backgrounds and rng.random() < cfg.background_fraction:
+            bg = int(rng.integers(len(self.backgrounds)))
+            image, reference = composite_on_background(image, reference, self.clean_refs[sensor_seed],
+                                                       self.backgrounds[bg], rng)
         meta = {
             "kind": int(kind), "normal_force_n": fn, "shear_force_n": shear, "torque_nm": tz, "centre_mm": centre,
             "panel_mm": panel_mm, "panel_index": panel_index, "roll_rad": roll, "tilt_rad": tilt,
             "blur_px": blur, "gain": float(np.mean(gain)), "noise_std": noise, "sensor_seed": int(sensor_seed),
+            "background": bg,
         }
-        return image, meta
+        return image, reference, meta
 
 
 _RIGS: dict = {}
 _SENSORS: dict = {}
 
 
-def _sensor(gel: GelSightConfig, seed: int) -> GelSightModel:
-    """A simulated sensor instance, shared by the rigs of all splits (it is the hardware)."""
-    key = (gel.model_dump_json(), seed)
+def _sensor(gel: GelSightConfig, seed: int, cfg: TextureGenConfig | None = None) -> GelSightModel:
+    """A simulated sensor instance, shared by the rigs of all splits (it is the hardware); with
+    ``cfg.sensor_variation`` its marker layout is drawn from ``seed`` (:func:`varied_gel`)."""
+    vary = cfg is not None and cfg.sensor_variation
+    key = (gel.model_dump_json(), seed, repr(cfg) if vary else None)
     if key not in _SENSORS:
         if len(_SENSORS) > 16:
             _SENSORS.clear()
-        _SENSORS[key] = GelSightModel(gel, seed=seed)
+        if vary:
+            rng = np.random.default_rng([int(seed), 4242])
+            model = GelSightModel(varied_gel(gel, cfg, rng), seed=seed)
+            _drop_markers(model, float(rng.uniform(0.0, cfg.missing_marker_max)), rng)
+        else:
+            model = GelSightModel(gel, seed=seed)
+        _SENSORS[key] = model
     return _SENSORS[key]
+
+
+def varied_gel(gel: GelSightConfig, cfg: TextureGenConfig, rng: np.random.Generator) -> GelSightConfig:
+    """``gel`` with a marker layout drawn from ``cfg``'s ranges: spacing [px], dot radius (a
+    fraction of the spacing) and darkness (a factor on the opacity)."""
+    spacing_mm = float(rng.uniform(*cfg.marker_spacing_px_range)) * gel.pixel_pitch_mm
+    radius_mm = float(rng.uniform(*cfg.marker_radius_fraction_range)) * spacing_mm
+    dark = float(rng.uniform(*cfg.marker_darkness_range))
+    opacity = tuple(float(np.clip(o * dark, 0.0, 1.0)) for o in gel.marker_opacity)
+    return gel.model_copy(update={"marker_spacing_mm": spacing_mm, "marker_radius_mm": radius_mm,
+                                  "marker_opacity": opacity})
+
+
+def _drop_markers(model: GelSightModel, fraction: float, rng: np.random.Generator) -> None:
+    """Remove a random ``fraction`` of a simulated sensor's markers (they are not printed)."""
+    g = model.markers
+    keep = rng.random(g.n_markers) >= fraction
+    if keep.all():
+        return
+    model.markers = MarkerGrid(g.reference_px[keep], g.radius_px[keep], g.grid_index[keep], g.grid_shape)
 
 
 def rig_for(cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int) -> TextureRig:

@@ -40,6 +40,8 @@ class ContactSequence:
         The texture pressed.
     contact_start_s : float
         Time of the first frame at or above ``NONE_FORCE_N`` [s].
+    reference : (H, W, 3) uint8
+        The sensor's no-contact frame taken before the press (its own camera noise).
     """
 
     frames: np.ndarray
@@ -48,6 +50,7 @@ class ContactSequence:
     normal_force_n: np.ndarray
     texture: str
     contact_start_s: float
+    reference: np.ndarray | None = None
 
 
 def generate_sequences(
@@ -111,6 +114,7 @@ def generate_sequences(
             noise = float(rng.uniform(0.0, cfg.noise_max))
             shear_dir = float(rng.uniform(-math.pi, math.pi))
             frames = np.zeros((T, *gel.shape, 3), np.uint8)
+            reference = rig.reference(s, gain, noise, rng)
             fns = np.zeros(T)
             for i, ti in enumerate(t):
                 if ti < t_app:
@@ -139,5 +143,5 @@ def generate_sequences(
                 frames[i] = photometric(img, gain, noise, rng)
             labels = np.where(fns >= NONE_FORCE_N, cid, 0).astype(np.int64)
             start = float(t[np.argmax(labels > 0)])
-            out.append(ContactSequence(frames, t.copy(), labels, fns, TEXTURE_CLASSES[cid], start))
+            out.append(ContactSequence(frames, t.copy(), labels, fns, TEXTURE_CLASSES[cid], start, reference))
     return out

@@ -8,9 +8,11 @@ Out: per frame a :class:`TextureEstimate`: the class likelihoods ``p_k`` (7: ``n
 Modules
 -------
 ``model``     ``TextureClassifier``: torchvision ResNet18 (``num_classes=7``, trained from scratch
-              or from a local weights file) + its preprocessing: resize the full frame to the model
-              input size (``cv2.INTER_AREA``; 120 x 160 keeps the texture at 0.11 mm/px), scale to
-              [0, 1], normalise per channel with the training set's mean/std; the model file.
+              or from a local weights file) + its preprocessing: resize the full frame and the
+              sensor's no-contact reference to the model input size (``cv2.INTER_AREA``; 120 x 160
+              keeps the texture at 0.11 mm/px), take their difference and scale it per channel
+              with the training set's std (``input_mode "difference"``; ``"raw"`` models read the
+              frame alone); the model file.
 ``train``     ``train_classifier``: seeded training (AdamW, one-cycle LR, light photometric/shift
               augmentation, early stopping on validation accuracy, checkpoint and resume).
 ``export``    ``export_onnx``: the network (softmax included) as ONNX; ``quantize_onnx``: int8.
@@ -30,12 +32,14 @@ from aerotact.perception.texture.evaluate import (
     classification_metrics,
     median_ms_per_frame,
     plot_confusion,
+    predict_split,
     sequence_accuracy,
 )
 from aerotact.perception.texture.export import export_onnx, quantize_onnx
 from aerotact.perception.texture.model import (
     DEFAULT_INPUT_SIZE,
     FRAME_SHAPE,
+    INPUT_MODES,
     MODEL_FORMAT,
     TextureClassifier,
     build_resnet18,
@@ -57,6 +61,7 @@ __all__ = [
     "MODEL_FORMAT",
     "DEFAULT_INPUT_SIZE",
     "FRAME_SHAPE",
+    "INPUT_MODES",
     "FrameSource",
     "TRAIN_PRESETS",
     "TrainConfig",
@@ -77,5 +82,6 @@ __all__ = [
     "classification_metrics",
     "plot_confusion",
     "median_ms_per_frame",
+    "predict_split",
     "sequence_accuracy",
 ]

@@ -16,7 +16,22 @@ import numpy as np
 from aerotact.perception.texture.model import check_frames
 from aerotact.perception.texture.runtime import TextureRecognizer
 
-__all__ = ["classification_metrics", "plot_confusion", "median_ms_per_frame", "sequence_accuracy"]
+__all__ = ["classification_metrics", "plot_confusion", "median_ms_per_frame", "predict_split", "sequence_accuracy"]
+
+
+def predict_split(model, split, batch_size: int = 64, progress=None) -> np.ndarray:
+    """Class likelihoods of every frame of a split (``frame(i)``, and ``reference(i)`` for a
+    referenced model: each frame against its own sensor's reference) -> (N, C) float32."""
+    referenced = bool(getattr(model, "referenced", False))
+    out = []
+    for lo in range(0, len(split), batch_size):
+        idx = range(lo, min(len(split), lo + batch_size))
+        x = np.concatenate([model.preprocess(split.frame(i), split.reference(i) if referenced else None)
+                            for i in idx])
+        out.append(model.predict_input(x))
+        if progress is not None:
+            progress(len(idx))
+    return np.concatenate(out)
 
 
 def classification_metrics(y_true: np.ndarray, y_pred: np.ndarray, classes: Sequence[str]) -> dict:
@@ -60,9 +75,14 @@ def plot_confusion(cm: np.ndarray, classes: Sequence[str], path: str | Path, tit
     return path
 
 
-def median_ms_per_frame(model, frames: np.ndarray, repeat: int = 50, warmup: int = 5) -> float:
-    """Median wall time of ``model.predict_proba`` on single frames (incl. preprocessing) [ms]."""
+def median_ms_per_frame(model, frames: np.ndarray, repeat: int = 50, warmup: int = 5,
+                        reference: np.ndarray | None = None) -> float:
+    """Median wall time of ``model.predict_proba`` on single frames (incl. preprocessing: the
+    difference to ``reference`` for a referenced model, whose resized reference is kept as the
+    in-loop recogniser keeps it) [ms]."""
     frames = check_frames(frames, None)
+    if reference is not None:
+        model.set_reference(reference)
     for i in range(warmup):
         model.predict_proba(frames[i % len(frames)])
     ts = []
@@ -76,7 +96,8 @@ def median_ms_per_frame(model, frames: np.ndarray, repeat: int = 50, warmup: int
 def sequence_accuracy(model, sequences: Sequence, after_s: float = 1.0, **recognizer_kwargs) -> dict:
     """Temporal-belief accuracy on contact sequences.
 
-    For each sequence (``frames``, ``t_s``, ``texture``, ``contact_start_s``), run a fresh
+    For each sequence (``frames``, ``t_s``, ``texture``, ``contact_start_s``, and ``reference``
+    for a referenced model), run a fresh
     :class:`TextureRecognizer` and check its texture at the first frame ``after_s`` after the
     true contact start, and on every in-contact frame from then on.
 
@@ -90,9 +111,10 @@ def sequence_accuracy(model, sequences: Sequence, after_s: float = 1.0, **recogn
     """
     rec = TextureRecognizer(model, **recognizer_kwargs)
     ok_at, ok_all, delays, frame_ok, frame_n, failures = 0, 0, [], 0, 0, []
+    referenced = bool(getattr(model, "referenced", False))
     for seq in sequences:
         rec.reset()
-        probs = model.predict_proba(seq.frames)
+        probs = model.predict_proba(seq.frames, reference=seq.reference if referenced else None)
         frame_ok += int((probs.argmax(1) == seq.labels).sum())
         frame_n += len(seq.labels)
         est = [rec.update_probs(p, t) for p, t in zip(probs, seq.t_s)]

@@ -28,7 +28,9 @@ __all__ = ["export_onnx", "quantize_onnx"]
 def export_onnx(clf: TextureClassifier, path: str | Path, opset: int = 17) -> Path:
     """Export network + softmax to ONNX (input ``x`` (N, 3, h, w) float32 -> ``p`` (N, C)).
 
-    The header (classes, input size, frame shape, normalisation) goes into ``metadata_props``.
+    The header (classes, input size, frame shape, input mode, normalisation) goes into
+    ``metadata_props``; the difference to the reference is taken before the graph (the
+    same numpy preprocessing as the PyTorch model), so the graph is the network alone.
     """
     import onnx
     import torch
@@ -72,7 +74,7 @@ def _save_with_header(m, header: dict, path: Path) -> None:
 
 
 def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.ndarray | None = None,
-                  mode: str = "static") -> Path:
+                  mode: str = "static", reference: np.ndarray | None = None) -> Path:
     """int8 quantisation of an exported model (onnxruntime.quantization).
 
     Parameters
@@ -81,6 +83,8 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
     calibration : (N, H, W, 3) uint8, optional
         Camera frames for the static activation ranges (required for ``"static"``; 64-256
         frames of all classes are plenty).
+    reference : (H, W, 3) uint8, optional
+        The calibration frames' no-contact reference (a referenced model needs it).
     mode : str
         ``"static"`` (QDQ, per-channel int8 weights, uint8 activations: the fast one on
         AVX512-VNNI CPUs) or ``"dynamic"`` (weights only; convolutions stay slow).
@@ -99,7 +103,7 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
         if mode == "dynamic":
             q.quantize_dynamic(str(fp32_path), str(raw), weight_type=q.QuantType.QInt8)
         else:
-            x = src.preprocess(calibration)
+            x = src.preprocess(calibration, reference)
             # BatchNorm folded and shapes inferred first: without it onnxruntime leaves 16 of
             # ResNet18's 20 convolutions in float between Dequantize/Quantize pairs and the "int8"
             # model is 1.4x slower than fp32 (docs/performance.md); with it every conv is int8.

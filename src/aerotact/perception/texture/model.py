@@ -5,9 +5,21 @@
 frame is resized to the model input size (``cv2.INTER_AREA``; 120 x 160 keeps the texture at
 0.11 mm/px), scaled to [0, 1] and normalised per channel with the training set's mean/std.
 
+Input modes (``input_mode`` of the model file, :data:`INPUT_MODES`):
+
+- ``"difference"`` (the default since format /3): the network sees the frame relative to the
+  sensor's own no-contact reference (taken at start, as the marker tracker's): both are
+  resized, and the input is ``(frame - reference) / (255 std)`` per RGB channel, so it is zero
+  wherever nothing touches the gel, whatever the sensor's background and lighting;
+- ``"raw"``: the frame alone, ``(frame / 255 - mean) / std`` (what format /2 models read).
+
+A model is never given the other kind of input: a reference handed to a raw model, or frames
+without a reference handed to a difference model, are refused naming the model.
+
 Model file (``.pt``, read with ``torch.load(weights_only=True)``): a dict with ``format``
-(``aerotact.texture-model/2``), ``arch``, ``state_dict``, ``classes``, ``input_size`` (H, W),
-``frame_shape`` (H, W), ``mean``/``std`` (3, RGB, of [0, 1] pixels), ``info`` (training
+(``aerotact.texture-model/3``), ``arch``, ``state_dict``, ``classes``, ``input_size`` (H, W),
+``frame_shape`` (H, W), ``input_mode``, ``mean``/``std`` (3, RGB, of [0, 1] pixels; the mean
+is 0 for ``"difference"``), ``info`` (training
 record, JSON text) and ``sha256`` (of the header and every tensor, :func:`state_sha256`). The
 ONNX file (``export``) carries the same header in its ``metadata_props``, with the SHA-256 of
 its graph (``runtime.onnx_sha256``); :func:`check_header` checks the format of both and what a
@@ -32,7 +44,11 @@ __all__ = [
     "MODEL_FORMAT",
     "DEFAULT_INPUT_SIZE",
     "FRAME_SHAPE",
+    "INPUT_MODES",
+    "ReferencedInput",
     "TextureClassifier",
+    "check_reference",
+    "difference_input",
     "build_resnet18",
     "check_header",
     "state_sha256",
@@ -42,7 +58,10 @@ __all__ = [
     "normalise",
 ]
 
-MODEL_FORMAT = "aerotact.texture-model/2"
+MODEL_FORMAT = "aerotact.texture-model/3"
+# Format /2 models read raw frames only; they are refused with this hint.
+_RAW_ONLY_FORMAT = "aerotact.texture-model/2"
+INPUT_MODES = ("difference", "raw")
 DEFAULT_INPUT_SIZE = (120, 160)
 FRAME_SHAPE = (240, 320)
 
@@ -107,6 +126,89 @@ def normalise(small: np.ndarray, mean: Sequence[float], std: Sequence[float]) ->
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
 
 
+def check_reference(reference: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """Validate a no-contact reference against the (N, H, W, 3) uint8 frames it goes with ->
+    (H, W, 3) uint8.
+
+    Raises
+    ------
+    ValueError
+        The reference is not uint8, not one (H, W, 3) RGB frame (a grey or 4-channel image is
+        another sensor layout), or its size differs from the frames'.
+    """
+    r = np.asarray(reference)
+    if r.dtype != np.uint8:
+        raise ValueError(f"the reference frame must be uint8 RGB as the camera delivers it, got dtype {r.dtype}")
+    if r.ndim == 4 and r.shape[0] == 1:
+        r = r[0]
+    if r.ndim != 3 or r.shape[-1] != 3:
+        raise ValueError(f"the reference frame must be one (H, W, 3) RGB frame of the same sensor as the frames, "
+                         f"got shape {r.shape}")
+    if tuple(r.shape[:2]) != tuple(frames.shape[1:3]):
+        raise ValueError(f"the reference frame is {r.shape[0]}x{r.shape[1]} (H x W) but the frames are "
+                         f"{frames.shape[1]}x{frames.shape[2]}: take the reference with the same sensor and "
+                         "camera mode as the frames")
+    return r
+
+
+def difference_input(small: np.ndarray, ref_small: np.ndarray, std: Sequence[float]) -> np.ndarray:
+    """Resized frames (N, h, w, 3) uint8 and reference (h, w, 3), or one per frame (N, h, w, 3),
+    uint8 -> network input (N, 3, h, w) float32: ``(frame - reference) / (255 std)`` per RGB
+    channel (exactly 0 where the frame equals the reference). Training and inference both use it."""
+    s = np.asarray(std, np.float32) * 255.0
+    r = ref_small.astype(np.float32)
+    x = (small.astype(np.float32) - (r[None] if r.ndim == 3 else r)) / s
+    return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
+
+
+class ReferencedInput:
+    """Preprocessing shared by the PyTorch and the ONNX model: the input mode, the sensor's
+    reference (:meth:`set_reference`) and :meth:`preprocess`. Needs ``name``, ``input_mode``,
+    ``input_size``, ``frame_shape``, ``mean`` and ``std`` on the instance."""
+
+    _ref_small: np.ndarray | None = None
+
+    @property
+    def referenced(self) -> bool:
+        """Whether the model reads frames relative to a no-contact reference."""
+        return self.input_mode == "difference"
+
+    def set_reference(self, reference: np.ndarray | None) -> None:
+        """Keep the sensor's no-contact frame (H, W, 3) uint8 (of ``frame_shape``) for the
+        frames that follow; None forgets it. ``ValueError`` for a raw model (naming it) or a
+        reference of another size or layout."""
+        if reference is None:
+            self._ref_small = None
+            return
+        if not self.referenced:
+            raise ValueError(f"model {self.name} reads raw frames (input_mode 'raw'): it cannot use a reference "
+                             "frame; give frames alone, or retrain with `aerotact train texture` (referenced input)")
+        ref = check_reference(reference, np.empty((1, *self.frame_shape, 3), np.uint8))
+        self._ref_small = resize_frames(ref[None], self.input_size)[0]
+
+    def preprocess(self, frames: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+        """Camera frames (H, W, 3) or (N, H, W, 3) uint8 -> network input (N, 3, h, w) float32.
+
+        ``reference`` (H, W, 3) uint8 is the no-contact frame the frames are taken relative to
+        (default: the one of :meth:`set_reference`); a raw model refuses one.
+        """
+        a = check_frames(frames, self.frame_shape)
+        small = resize_frames(a, self.input_size)
+        if not self.referenced:
+            if reference is not None:
+                raise ValueError(f"model {self.name} reads raw frames (input_mode 'raw'): it cannot use a "
+                                 "reference frame; give frames alone, or retrain with `aerotact train texture`")
+            return normalise(small, self.mean, self.std)
+        if reference is not None:
+            ref_small = resize_frames(check_reference(reference, a)[None], self.input_size)[0]
+        elif self._ref_small is not None:
+            ref_small = self._ref_small
+        else:
+            raise ValueError(f"model {self.name} reads frames relative to the sensor's no-contact reference "
+                             "(input_mode 'difference'): give a reference frame (set_reference, --ref)")
+        return difference_input(small, ref_small, self.std)
+
+
 # ---------------------------------------------------------------------------- model
 
 
@@ -140,7 +242,7 @@ def build_resnet18(num_classes: int = len(TEXTURE_CLASSES), weights_path: str | 
     return model
 
 
-class TextureClassifier:
+class TextureClassifier(ReferencedInput):
     """A trained network with its preprocessing and class list.
 
     Parameters
@@ -153,13 +255,22 @@ class TextureClassifier:
     frame_shape : (int, int)
         Camera frame (H, W) the model accepts, px.
     mean, std : sequence of 3 float
-        Normalisation of [0, 1] RGB pixels.
+        Normalisation of [0, 1] RGB pixels (``"difference"``: of the difference, mean 0).
     info : dict
         Training record.
+    input_mode : str
+        ``"difference"`` (frame minus the sensor's no-contact reference) or ``"raw"``.
+    name : str
+        How errors name the model (its file once loaded).
     """
 
     def __init__(self, model, classes=TEXTURE_CLASSES, input_size=DEFAULT_INPUT_SIZE, frame_shape=FRAME_SHAPE,
-                 mean=(0.5, 0.5, 0.5), std=(0.25, 0.25, 0.25), info: dict | None = None):
+                 mean=(0.0, 0.0, 0.0), std=(0.1, 0.1, 0.1), info: dict | None = None,
+                 input_mode: str = "difference", name: str = "(in memory)"):
+        if input_mode not in INPUT_MODES:
+            raise ValueError(f"input_mode={input_mode!r}; allowed: {list(INPUT_MODES)}")
+        self.input_mode = input_mode
+        self.name = name
         self.model = model
         self.classes = tuple(classes)
         self.input_size = tuple(int(v) for v in input_size)
@@ -172,18 +283,17 @@ class TextureClassifier:
         """The metadata saved beside the weights (JSON-able)."""
         return {"format": MODEL_FORMAT, "arch": "resnet18", "classes": list(self.classes),
                 "input_size": list(self.input_size), "frame_shape": list(self.frame_shape),
-                "mean": list(self.mean), "std": list(self.std)}
+                "input_mode": self.input_mode, "mean": list(self.mean), "std": list(self.std)}
 
-    def preprocess(self, frames: np.ndarray) -> np.ndarray:
-        """Camera frames (H, W, 3) or (N, H, W, 3) uint8 -> network input (N, 3, h, w) float32."""
-        a = check_frames(frames, self.frame_shape)
-        return normalise(resize_frames(a, self.input_size), self.mean, self.std)
+    def predict_proba(self, frames: np.ndarray, batch_size: int = 64, reference: np.ndarray | None = None) -> np.ndarray:
+        """Class likelihoods, (N, n_classes) float32 (rows sum to 1), eager PyTorch; ``reference``
+        as :meth:`preprocess`."""
+        return self.predict_input(self.preprocess(frames, reference), batch_size)
 
-    def predict_proba(self, frames: np.ndarray, batch_size: int = 64) -> np.ndarray:
-        """Class likelihoods, (N, n_classes) float32 (rows sum to 1), eager PyTorch."""
+    def predict_input(self, x: np.ndarray, batch_size: int = 64) -> np.ndarray:
+        """Class likelihoods of preprocessed input (N, 3, h, w) float32 -> (N, n_classes)."""
         import torch
 
-        x = self.preprocess(frames)
         self.model.eval()
         dev = next(self.model.parameters()).device
         out = []
@@ -206,13 +316,15 @@ class TextureClassifier:
 
     @classmethod
     def load(cls, path: str | Path, classes: Sequence[str] | None = None,
-             input_size: Sequence[int] | None = None, device: str = "cpu") -> "TextureClassifier":
-        """Read a model file; optionally require its classes and input size.
+             input_size: Sequence[int] | None = None, device: str = "cpu",
+             input_mode: str | None = None) -> "TextureClassifier":
+        """Read a model file; optionally require its classes, input size and input mode.
 
         Raises
         ------
         ValueError
-            Not a texture model, or classes / input size differ from those required.
+            Not a texture model (or a format /2 one, which reads raw frames), or classes /
+            input size / input mode differ from those required.
         """
         import torch
 
@@ -225,7 +337,7 @@ class TextureClassifier:
             raise ValueError(f"{str(path)!r} is not a texture model file: {exc}") from exc
         if not isinstance(d, dict):
             raise ValueError(f"{str(path)!r} is not a texture model file (it holds a {type(d).__name__})")
-        check_header(d, classes, input_size, str(path))
+        check_header(d, classes, input_size, repr(str(path)), input_mode)
         state = d.get("state_dict")
         if not isinstance(state, dict) or state_sha256(d, state) != d.get("sha256"):
             raise ValueError(f"{str(path)!r} fails its checksum: the weights or the header were changed or damaged "
@@ -234,7 +346,7 @@ class TextureClassifier:
         model.load_state_dict(d["state_dict"])
         model.to(device).eval()
         return cls(model, d["classes"], d["input_size"], d["frame_shape"], d["mean"], d["std"],
-                   json.loads(d.get("info", "{}")))
+                   json.loads(d.get("info", "{}")), d["input_mode"], repr(str(path)))
 
 
 def state_sha256(header: dict, state: dict) -> str:
@@ -245,16 +357,22 @@ def state_sha256(header: dict, state: dict) -> str:
                            *((k, state[k].detach().cpu().numpy()) for k in sorted(state))])
 
 
-def check_header(d: dict, classes: Sequence[str] | None, input_size: Sequence[int] | None, where: str) -> None:
+def check_header(d: dict, classes: Sequence[str] | None, input_size: Sequence[int] | None, where: str,
+                 input_mode: str | None = None) -> None:
     """Check a model header (``.pt`` dict or ONNX metadata): its format, and the required classes /
-    input size.
+    input size / input mode.
 
     Raises
     ------
     ValueError
-        Naming ``where`` (the file): another format or version, or the model's classes or input
-        size (H x W, px) and the ones required.
+        Naming ``where`` (the file): another format or version (format /2: raw input, from before
+        referenced input), or the model's classes, input size (H x W, px) or input mode and the
+        ones required.
     """
+    if d.get("format") == _RAW_ONLY_FORMAT:
+        raise ValueError(f"{where} is a texture model of format {_RAW_ONLY_FORMAT!r}, trained on raw frames "
+                         "without the sensor's no-contact reference; it does not transfer to other sensors and "
+                         f"this aerotact reads {MODEL_FORMAT!r}: retrain with `aerotact train texture`")
     if d.get("format") != MODEL_FORMAT:
         raise ValueError(f"{where} has texture model format {d.get('format')!r}; this aerotact reads "
                          f"{MODEL_FORMAT!r} (retrain with `aerotact train texture`)")
@@ -263,3 +381,8 @@ def check_header(d: dict, classes: Sequence[str] | None, input_size: Sequence[in
     if input_size is not None and tuple(d["input_size"]) != tuple(input_size):
         raise ValueError(f"model {where} takes input size {d['input_size'][0]}x{d['input_size'][1]}; "
                          f"expected {input_size[0]}x{input_size[1]}")
+    if d.get("input_mode") not in INPUT_MODES:
+        raise ValueError(f"model {where} has input_mode {d.get('input_mode')!r}; allowed: {list(INPUT_MODES)}")
+    if input_mode is not None and d["input_mode"] != input_mode:
+        raise ValueError(f"model {where} reads {d['input_mode']!r} input; this use needs {input_mode!r} "
+                         "(a raw model cannot take frames relative to a reference, nor the reverse)")

@@ -22,11 +22,9 @@ import numpy as np
 from aerotact.perception.contact import ContactDetector, ContactEvent, TextureContactConfig
 from aerotact.files import header_text, payload_sha256
 from aerotact.perception.texture.model import (
+    ReferencedInput,
     TextureClassifier,
-    check_frames,
     check_header,
-    normalise,
-    resize_frames,
 )
 from aerotact.types import TEXTURE_CLASSES
 
@@ -84,8 +82,11 @@ def onnx_sha256(data: bytes, header: dict) -> str:
     return payload_sha256([("header", header_text(header)), *fields])
 
 
-class OnnxTextureModel:
+class OnnxTextureModel(ReferencedInput):
     """The exported classifier on onnxruntime (the real-time path).
+
+    Its preprocessing (the input mode and the sensor reference: ``set_reference``) is the
+    one of :class:`~aerotact.perception.texture.model.TextureClassifier`, from the header.
 
     Parameters
     ----------
@@ -93,14 +94,15 @@ class OnnxTextureModel:
         ONNX file from :func:`export_onnx` / :func:`quantize_onnx`.
     num_threads : int
         ``intra_op_num_threads`` (1 inter-op thread, sequential execution).
-    classes, input_size : optional
-        Required classes / input size (``ValueError`` when the model differs).
+    classes, input_size, input_mode : optional
+        Required classes / input size / input mode (``ValueError`` when the model differs).
     providers : list of str, optional
         Default: CPU.
     """
 
     def __init__(self, path: str | Path, num_threads: int = 2, classes: Sequence[str] | None = None,
-                 input_size: Sequence[int] | None = None, providers: list | None = None):
+                 input_size: Sequence[int] | None = None, providers: list | None = None,
+                 input_mode: str | None = None):
         import onnxruntime as ort
 
         path = Path(path)
@@ -121,36 +123,37 @@ class OnnxTextureModel:
             h = {k: json.loads(v) for k, v in props.items()}
         except json.JSONDecodeError as exc:
             raise ValueError(f"{str(path)!r} has unreadable metadata: {exc}") from exc
-        check_header(h, classes, input_size, repr(str(path)))
+        check_header(h, classes, input_size, repr(str(path)), input_mode)
         if onnx_sha256(data, h) != h.get("sha256"):
             raise ValueError(f"{str(path)!r} fails its checksum: the network or the header were changed or damaged "
                              "after it was exported")
         self.header = h
         self.path = path
+        self.name = repr(str(path))
+        self.input_mode = h["input_mode"]
         self.classes = tuple(h["classes"])
         self.input_size = tuple(h["input_size"])
         self.frame_shape = tuple(h["frame_shape"])
         self.mean, self.std = tuple(h["mean"]), tuple(h["std"])
 
-    def preprocess(self, frames: np.ndarray) -> np.ndarray:
-        """As :meth:`TextureClassifier.preprocess`."""
-        a = check_frames(frames, self.frame_shape)
-        return normalise(resize_frames(a, self.input_size), self.mean, self.std)
+    def predict_proba(self, frames: np.ndarray, batch_size: int = 64, reference: np.ndarray | None = None) -> np.ndarray:
+        """Class likelihoods for (H, W, 3) or (N, H, W, 3) uint8 frames -> (N, C) float32;
+        ``reference`` as :meth:`preprocess`."""
+        return self.predict_input(self.preprocess(frames, reference), batch_size)
 
-    def predict_proba(self, frames: np.ndarray, batch_size: int = 64) -> np.ndarray:
-        """Class likelihoods for (H, W, 3) or (N, H, W, 3) uint8 frames -> (N, C) float32."""
-        x = self.preprocess(frames)
+    def predict_input(self, x: np.ndarray, batch_size: int = 64) -> np.ndarray:
+        """Class likelihoods of preprocessed input (N, 3, h, w) float32 -> (N, C) float32."""
         out = [self.session.run(None, {"x": x[lo:lo + batch_size]})[0] for lo in range(0, len(x), batch_size)]
         return np.concatenate(out).astype(np.float32)
 
 
 def load_model(path: str | Path, num_threads: int = 2, classes: Sequence[str] | None = TEXTURE_CLASSES,
-               input_size: Sequence[int] | None = None):
+               input_size: Sequence[int] | None = None, input_mode: str | None = None):
     """A ``.onnx`` file -> :class:`OnnxTextureModel`; a ``.pt`` file -> :class:`TextureClassifier`."""
     p = Path(path)
     if p.suffix.lower() == ".onnx":
-        return OnnxTextureModel(p, num_threads, classes, input_size)
-    return TextureClassifier.load(p, classes, input_size)
+        return OnnxTextureModel(p, num_threads, classes, input_size, input_mode=input_mode)
+    return TextureClassifier.load(p, classes, input_size, input_mode=input_mode)
 
 
 # ---------------------------------------------------------------------------- temporal belief
@@ -243,6 +246,11 @@ class TextureRecognizer:
     belief when the contact is confirmed, so the belief covers the whole contact; it is reset
     when contact ends.
 
+    A model with referenced input (``input_mode "difference"``) reads every frame relative to
+    the sensor's no-contact reference: the one given (``reference``, :meth:`set_reference`;
+    the tactile pipeline hands it the tracker's), else the first frame it sees, taken as the
+    reference as the marker tracker takes its own at start. :meth:`reset` keeps it.
+
     Parameters
     ----------
     model : OnnxTextureModel, TextureClassifier or path
@@ -254,13 +262,19 @@ class TextureRecognizer:
     frame_rate_hz : float
         Used for frame times when :meth:`update` gets no ``t_s``.
     num_threads : int
+    reference : (H, W, 3) uint8, optional
+        The sensor's no-contact frame (referenced models only).
     """
 
     def __init__(self, model, memory: float = 5.0, contact: TextureContactConfig | None = None,
-                 frame_rate_hz: float = 30.0, num_threads: int = 2):
+                 frame_rate_hz: float = 30.0, num_threads: int = 2, reference: np.ndarray | None = None):
         if isinstance(model, (str, Path)):
             model = load_model(model, num_threads)
         self.model = model
+        self.referenced = bool(getattr(model, "referenced", False))
+        self.has_reference = False
+        if reference is not None:
+            self.set_reference(reference)
         self.classes = tuple(model.classes)
         if "none" not in self.classes:
             raise ValueError(f"the model's classes {list(self.classes)} have no 'none' (no contact) class")
@@ -270,8 +284,14 @@ class TextureRecognizer:
         self.frame_rate_hz = float(frame_rate_hz)
         self.reset()
 
+    def set_reference(self, reference: np.ndarray) -> None:
+        """Take ``reference`` (H, W, 3) uint8 as the sensor's no-contact frame (``ValueError``
+        for a raw model, naming it, or a frame of another size or layout)."""
+        self.model.set_reference(reference)
+        self.has_reference = True
+
     def reset(self) -> None:
-        """Forget the contact state and belief."""
+        """Forget the contact state and belief (not the reference)."""
         self.belief.reset()
         self.detector.reset()
         self._pending: list[np.ndarray] = []
@@ -282,6 +302,8 @@ class TextureRecognizer:
         f = np.asarray(frame)
         if f.ndim != 3:
             raise ValueError(f"update takes one frame (H, W, 3) uint8, got shape {f.shape}")
+        if self.referenced and not self.has_reference:
+            self.set_reference(f)
         p = self.model.predict_proba(f)[0]
         return self.update_probs(p, t_s)
 

@@ -1,12 +1,14 @@
 """Seeded training of the texture classifier.
 
-In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint8 and labels).
+In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint8, each with the
+     no-contact reference of its sensor, and labels).
 Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the weights of the
      best validation epoch, and the training history.
 
-AdamW, one-cycle LR, light photometric/shift augmentation (:class:`TrainConfig`), early
-stopping on validation accuracy, a checkpoint after every epoch and resume from it. PyTorch is
-imported only when training starts.
+AdamW, one-cycle LR, augmentation for sensor-to-sensor variation applied to a frame and its
+reference alike (:class:`TrainConfig`), early stopping on validation accuracy, a checkpoint
+after every epoch and resume from it; fine-tuning starts from a trained model
+(``TrainConfig.init_model``). PyTorch is imported only when training starts.
 
 The checkpoint (format ``aerotact.texture-checkpoint/1``) holds only tensors, dicts, lists
 and plain values (the model, optimiser and schedule state dicts, the NumPy and PyTorch random
@@ -36,6 +38,8 @@ from aerotact.perception.texture.model import (
     TextureClassifier,
     build_resnet18,
     check_frames,
+    check_reference,
+    difference_input,
     normalise,
     parse_input_size,
     resize_frames,
@@ -48,13 +52,17 @@ CHECKPOINT_FORMAT = "aerotact.texture-checkpoint/1"
 
 
 class FrameSource(Protocol):
-    """What training and evaluation read: ``len``, ``labels`` (n,) and ``frame(i)`` (H, W, 3) uint8."""
+    """What training and evaluation read: ``len``, ``labels`` (n,), ``frame(i)`` (H, W, 3) uint8
+    and ``reference(i)``, the no-contact frame of frame i's sensor (H, W, 3) uint8 (needed for
+    referenced input only)."""
 
     labels: np.ndarray
 
     def __len__(self) -> int: ...
 
     def frame(self, i: int) -> np.ndarray: ...
+
+    def reference(self, i: int) -> np.ndarray: ...
 
 
 # Training presets (``aerotact train texture --preset``): ``paper`` for the 3,000-per-class
@@ -78,9 +86,17 @@ class TrainConfig(BlockConfig):
                       "paper preset's value (99.5 % test accuracy, docs/texture.md).")
     weight_decay: float = Field(1e-4, ge=0, description="[1] AdamW weight decay.")
     augment: bool = Field(
-        True, description="Light augmentation: shift +-3 % of the size (reflected border), gain U(0.9, 1.1) x "
-        "per-channel U(0.97, 1.03), Gaussian noise U(0, 2) grey levels. No flips or rotations by 90 deg: the LED "
-        "lighting is directional, so those make images the sensor cannot produce.")
+        True, description="Augmentation, the same draw on a frame and its reference (they come from one sensor): "
+        "shift +-3 % of the size (reflected border); illumination colour per channel U(0.75, 1.25) and a linear "
+        "gradient of up to +-20 % across the view; gain U(0.8, 1.2); Gaussian blur sigma U(0, 1.2) px with "
+        "probability 0.3; then per image Gaussian noise U(0, 3) grey levels. No flips or rotations by 90 deg: the "
+        "LED lighting is directional, so those make images the sensor cannot produce.")
+    input_mode: Literal["difference", "raw"] = Field(
+        "difference", description="'difference': the network reads each frame minus its sensor's no-contact "
+        "reference (docs/texture.md, 'Real sensors'); 'raw': the frame alone (format /2 behaviour).")
+    init_model: str | None = Field(
+        None, description="A trained texture model (.pt) to fine-tune: its weights, input size, input mode and "
+        "normalisation are taken; a different class list gets a new final layer.")
     seed: int = Field(0, ge=0, description="Seeds PyTorch and the NumPy stream of batch order and augmentation.")
     patience: int = Field(3, ge=0, description="[epochs] Early stopping: epochs without a better validation "
                           "accuracy (0: off).")
@@ -106,14 +122,18 @@ class TrainConfig(BlockConfig):
 
 
 class _Frames:
-    """Frames of a source resized to the input size: cached in memory or decoded on demand."""
+    """Frames of a source (and, for referenced input, their references) resized to the input
+    size, stacked on the last axis: (h, w, 3) or (h, w, 6) uint8, cached in memory or decoded
+    on demand."""
 
-    def __init__(self, src: FrameSource, input_size, frame_shape, cache_limit: int, progress=None):
-        self.src, self.size, self.frame_shape = src, tuple(input_size), frame_shape
+    def __init__(self, src: FrameSource, input_size, frame_shape, cache_limit: int, progress=None,
+                 referenced: bool = True):
+        self.src, self.size, self.frame_shape, self.referenced = src, tuple(input_size), frame_shape, referenced
         n = len(src)
+        ch = 6 if referenced else 3
         self.cache = None
-        if n * self.size[0] * self.size[1] * 3 <= cache_limit:
-            self.cache = np.empty((n, *self.size, 3), np.uint8)
+        if n * self.size[0] * self.size[1] * ch <= cache_limit:
+            self.cache = np.empty((n, *self.size, ch), np.uint8)
             for i in range(n):
                 self.cache[i] = self._load(i)
                 if progress is not None and (i + 1) % 256 == 0:
@@ -121,7 +141,11 @@ class _Frames:
 
     def _load(self, i: int) -> np.ndarray:
         f = check_frames(self.src.frame(i), self.frame_shape)
-        return resize_frames(f, self.size)[0]
+        small = resize_frames(f, self.size)[0]
+        if not self.referenced:
+            return small
+        ref = resize_frames(check_reference(self.src.reference(i), f)[None], self.size)[0]
+        return np.concatenate([small, ref], -1)
 
     def batch(self, idx: np.ndarray) -> np.ndarray:
         if self.cache is not None:
@@ -129,24 +153,50 @@ class _Frames:
         return np.stack([self._load(int(i)) for i in idx])
 
 
+def _net_input(xb: np.ndarray, mean, std) -> np.ndarray:
+    """(N, h, w, 3|6) uint8 (frame, or frame + reference) -> network input (N, 3, h, w)."""
+    if xb.shape[-1] == 6:
+        return difference_input(xb[..., :3], xb[..., 3:], std)
+    return normalise(xb, mean, std)
+
+
 def _augment(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """(N, h, w, 3) uint8 -> augmented uint8 (see ``TrainConfig.augment``)."""
-    n, h, w, _ = x.shape
+    """(N, h, w, 3|6) uint8 (frame, or frame + reference) -> augmented uint8 (see
+    ``TrainConfig.augment``): one geometric and photometric draw for both images of a pair,
+    their own noise."""
+    n, h, w, ch = x.shape
     out = np.empty_like(x)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    xx, yy = xx / max(1, w - 1) - 0.5, yy / max(1, h - 1) - 0.5
     for i in range(n):
         dx, dy = rng.uniform(-0.03, 0.03, 2) * (w, h)
         M = np.array([[1, 0, dx], [0, 1, dy]], np.float32)
         img = cv2.warpAffine(x[i], M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-        g = float(rng.uniform(0.9, 1.1)) * rng.uniform(0.97, 1.03, 3).astype(np.float32)
-        f = img.astype(np.float32) * g
-        f += rng.normal(0.0, float(rng.uniform(0, 2.0)), f.shape).astype(np.float32)
-        out[i] = np.clip(f, 0, 255).astype(np.uint8)
+        if img.ndim == 2:
+            img = img[..., None]
+        colour = float(rng.uniform(0.8, 1.2)) * rng.uniform(0.75, 1.25, 3).astype(np.float32)
+        gx, gy = rng.uniform(-0.2, 0.2, 2)
+        ramp = (1.0 + gx * xx + gy * yy).astype(np.float32)[..., None]
+        sigma = float(rng.uniform(0.0, 1.2)) if rng.random() < 0.3 else 0.0
+        noise = float(rng.uniform(0, 3.0))
+        for lo in range(0, ch, 3):
+            f = img[..., lo:lo + 3].astype(np.float32) * colour * ramp
+            if sigma > 0.3:
+                f = cv2.GaussianBlur(f, (0, 0), sigma)
+            f += rng.normal(0.0, noise, f.shape).astype(np.float32)
+            out[i, ..., lo:lo + 3] = np.clip(np.rint(f), 0, 255).astype(np.uint8)
     return out
 
 
 def _channel_stats(frames: _Frames, n: int, rng: np.random.Generator) -> tuple[list, list]:
+    """Per-channel mean and std of [0, 1] pixels (raw), or 0 and the RMS of the frame minus
+    reference (referenced: a zero difference stays exactly zero)."""
     idx = rng.choice(n, size=min(n, 512), replace=False)
-    x = frames.batch(np.sort(idx)).reshape(-1, 3).astype(np.float64) / 255.0
+    b = frames.batch(np.sort(idx)).astype(np.float64) / 255.0
+    if b.shape[-1] == 6:
+        d = (b[..., :3] - b[..., 3:]).reshape(-1, 3)
+        return [0.0, 0.0, 0.0], np.maximum(np.sqrt((d * d).mean(0)), 1e-3).tolist()
+    x = b.reshape(-1, 3)
     return x.mean(0).tolist(), np.maximum(x.std(0), 1e-3).tolist()
 
 
@@ -158,7 +208,7 @@ def _accuracy(model, frames: _Frames, labels: np.ndarray, mean, std, device, bat
     with torch.no_grad():
         for lo in range(0, len(labels), batch):
             idx = np.arange(lo, min(len(labels), lo + batch))
-            x = torch.from_numpy(normalise(frames.batch(idx), mean, std)).to(device)
+            x = torch.from_numpy(_net_input(frames.batch(idx), mean, std)).to(device)
             correct += int((model(x).argmax(1).cpu().numpy() == labels[idx]).sum())
     return correct / max(1, len(labels))
 
@@ -207,11 +257,18 @@ def _pick_device(device: str) -> str:
     return dev
 
 
-def _new_run(cfg: TrainConfig, n_classes: int, steps: int, dev: str, mean: list, std: list, load_s: float) -> _Run:
-    """A fresh ResNet18 with AdamW and the one-cycle schedule over ``cfg.epochs * steps`` steps."""
+def _new_run(cfg: TrainConfig, n_classes: int, steps: int, dev: str, mean: list, std: list, load_s: float,
+             init: TextureClassifier | None = None) -> _Run:
+    """A ResNet18 (fresh, or ``init``'s weights with a new final layer when its class count
+    differs) with AdamW and the one-cycle schedule over ``cfg.epochs * steps`` steps."""
     import torch
 
-    model = build_resnet18(n_classes, cfg.weights_path).to(dev)
+    model = build_resnet18(n_classes, cfg.weights_path)
+    if init is not None:
+        own = model.state_dict()
+        model.load_state_dict({k: v for k, v in init.model.state_dict().items() if own[k].shape == v.shape},
+                              strict=False)
+    model = model.to(dev)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=cfg.epochs * steps, pct_start=0.15)
     hist: dict = {"epochs": [], "best_epoch": -1, "best_val_acc": -1.0, "load_s": load_s, "train_s": 0.0}
@@ -302,7 +359,7 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
         xb = frames.batch(idx)
         if cfg.augment:
             xb = _augment(xb, run.rng)
-        x = torch.from_numpy(normalise(xb, run.mean, run.std)).to(dev)
+        x = torch.from_numpy(_net_input(xb, run.mean, run.std)).to(dev)
         yb = torch.from_numpy(y[idx]).to(dev)
         run.opt.zero_grad(set_to_none=True)
         logits = run.model(x)
@@ -373,17 +430,24 @@ def train_classifier(
 
     cfg = config or TrainConfig()
     _check_splits(train, val, classes)
+    init = _init_model(cfg, frame_shape)
+    if init is not None:
+        cfg = cfg.model_copy(update={"input_size": init.input_size, "input_mode": init.input_mode})
     dev = _pick_device(cfg.device)
     torch.set_num_threads(cfg.num_threads)
     torch.manual_seed(cfg.seed)
     y_tr = np.asarray(train.labels, np.int64)
     y_va = np.asarray(val.labels, np.int64)
     t_load = time.perf_counter()
-    f_tr = _Frames(train, cfg.input_size, frame_shape, cfg.cache_limit_bytes)
-    f_va = _Frames(val, cfg.input_size, frame_shape, cfg.cache_limit_bytes)
-    mean, std = _channel_stats(f_tr, len(y_tr), np.random.default_rng(cfg.seed + 1))
+    ref = cfg.input_mode == "difference"
+    f_tr = _Frames(train, cfg.input_size, frame_shape, cfg.cache_limit_bytes, referenced=ref)
+    f_va = _Frames(val, cfg.input_size, frame_shape, cfg.cache_limit_bytes, referenced=ref)
+    if init is not None:
+        mean, std = list(init.mean), list(init.std)
+    else:
+        mean, std = _channel_stats(f_tr, len(y_tr), np.random.default_rng(cfg.seed + 1))
     steps = int(math.ceil(len(y_tr) / cfg.batch_size))
-    run = _new_run(cfg, len(classes), steps, dev, mean, std, time.perf_counter() - t_load)
+    run = _new_run(cfg, len(classes), steps, dev, mean, std, time.perf_counter() - t_load, init)
     ckpt = Path(cfg.checkpoint) if cfg.checkpoint else None
     if cfg.resume and ckpt is not None and ckpt.is_file():
         _resume(run, ckpt, dev, cfg.input_size, classes)
@@ -416,4 +480,19 @@ def train_classifier(
     run.model.to("cpu").eval()
     info = {"train_config": cfg.model_dump(mode="json"),
             "history": hist, "n_train": int(len(y_tr)), "n_val": int(len(y_va)), "device": dev}
-    return TextureClassifier(run.model, classes, cfg.input_size, frame_shape, run.mean, run.std, info), hist
+    if init is not None:
+        info["init_model"] = {"path": cfg.init_model, "classes": list(init.classes), "info": init.info}
+    return TextureClassifier(run.model, classes, cfg.input_size, frame_shape, run.mean, run.std, info,
+                             cfg.input_mode), hist
+
+
+def _init_model(cfg: TrainConfig, frame_shape: Sequence[int]) -> TextureClassifier | None:
+    """The model ``cfg.init_model`` names (None when unset); ``ValueError`` when it takes other
+    frames than ``frame_shape``."""
+    if cfg.init_model is None:
+        return None
+    init = TextureClassifier.load(cfg.init_model)
+    if tuple(init.frame_shape) != tuple(frame_shape):
+        raise ValueError(f"init model {init.name} takes {init.frame_shape[0]}x{init.frame_shape[1]} frames; the data "
+                         f"has {frame_shape[0]}x{frame_shape[1]}")
+    return init
