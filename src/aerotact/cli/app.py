@@ -44,6 +44,7 @@ app.command("scene")(flight.scene)
 app.command("config")(config_verb)
 app.command("render")(gelsight.render)
 app.command("track")(gelsight.track)
+app.command("classify")(texture.classify)
 
 app.add_typer(dataset_app, name="dataset")
 dataset_app.command("force")(force.dataset_force)

@@ -1,4 +1,4 @@
-"""The texture path: ``dataset texture``, ``train texture``, ``eval texture``.
+"""The texture path: ``dataset texture``, ``train texture``, ``eval texture``, ``classify``.
 
 ``--json`` prints exactly one JSON object on stdout; progress bars (tqdm) and messages go to
 stderr; bad input prints ``error: ...`` on stderr and exits with status 2. ``--out`` is checked
@@ -34,7 +34,7 @@ from aerotact.cli.common import (
     progress_bar,
 )
 
-__all__ = ["dataset_texture", "train_texture", "eval_texture"]
+__all__ = ["classify", "dataset_texture", "train_texture", "eval_texture"]
 
 
 def _bar(total: int, desc: str):
@@ -50,6 +50,14 @@ def dataset_texture(
     encoding: str = typer.Option("jpeg", "--encoding", help="jpeg (q95, ~26 kB/frame) | png (lossless, ~125 kB)."),
     sensor_seeds: str = typer.Option("0,1,2,3", "--sensor-seeds", help="Simulated sensor instances, comma-separated."),
     panels: int = typer.Option(4, "--panels", help="Panel instances per texture and split."),
+    backgrounds: Optional[str] = typer.Option(
+        None, "--backgrounds", help="Real no-contact backgrounds to lay simulated contacts on, comma-separated: "
+        "taxim:gelsight_mini, taxim:gelsight (the taxim package's real sensors) or a folder of your sensor's "
+        "no-contact PNG/JPEG frames. Leave the sensor you validate on out."),
+    background_fraction: float = typer.Option(0.5, "--background-fraction", help="Fraction of frames laid on "
+                                              "--backgrounds."),
+    no_sensor_variation: bool = typer.Option(False, "--no-sensor-variation", help="Every simulated sensor with the "
+                                             "default marker layout (no spacing/size/darkness/missing variation)."),
     out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
     force: bool = ForceOpt,
     as_json: bool = JsonOpt,
@@ -76,7 +84,14 @@ def dataset_texture(
             raise InputError(f"--sensor-seeds {sensor_seeds!r} must be integers separated by commas") from None
         if not sensors or min(sensors) < 0:
             raise InputError(f"--sensor-seeds {sensor_seeds!r} must be one or more integers >= 0 separated by commas")
-        cfg = TextureGenConfig(encoding=encoding, sensor_seeds=sensors, n_panels=panels)
+        if not (math.isfinite(background_fraction) and 0 <= background_fraction <= 1):
+            raise InputError(f"--background-fraction {background_fraction:g} must be a fraction in [0, 1]")
+        bgs = tuple(v.strip() for v in (backgrounds or "").split(",") if v.strip())
+        from aerotact.datasets.texture import load_backgrounds
+
+        load_backgrounds(bgs)  # a bad source fails here, before any frame is simulated
+        cfg = TextureGenConfig(encoding=encoding, sensor_seeds=sensors, n_panels=panels, backgrounds=bgs,
+                               background_fraction=background_fraction, sensor_variation=not no_sensor_variation)
         nv = val_per_class or max(8, per_class // 5)
         nt = test_per_class or max(8, per_class // 5)
         total = 7 * (per_class + nv + nt)
@@ -115,9 +130,17 @@ def train_texture(
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT.ckpt."),
     time_limit_s: Optional[float] = typer.Option(None, "--time-limit-s", help="Stop training after this long."),
     max_imbalance: float = typer.Option(3.0, "--max-imbalance", help="ImageFolder: largest/smallest class allowed."),
+    init: Optional[Path] = typer.Option(None, "--init", help="Fine-tune this trained model (.pt): its weights, "
+                                        "input size, input mode and normalisation; a new final layer when --classes "
+                                        "differ from its classes."),
+    classes: Optional[str] = typer.Option(None, "--classes", help="ImageFolder class folders, comma-separated, in "
+                                          "class-id order (default: the 7 texture classes), e.g. none,contact for "
+                                          "real frames of presses and no-contact frames."),
+    input_mode: str = typer.Option("difference", "--input-mode", help="difference (frame minus the sensor's "
+                                   "no-contact reference: transfers to real sensors) | raw (the frame alone)."),
     as_json: bool = JsonOpt,
 ) -> None:
-    """Train ResNet18 (from scratch) on the train split; early stopping on val; writes .pt + .onnx."""
+    """Train ResNet18 (from scratch, or fine-tune --init) on the train split; early stopping on val; writes .pt + .onnx."""
     from aerotact.datasets.texture import load_texture_data
     from aerotact.perception.texture import TRAIN_PRESETS as PRESETS
     from aerotact.perception.texture import TrainConfig, export_onnx, parse_input_size, train_classifier
@@ -131,7 +154,20 @@ def train_texture(
         check_out_file(out.with_suffix(".onnx"), force, flag="--out's ONNX export")
         p = PRESETS[preset]
         hw = parse_input_size(input_size or p["input_size"])
+        if input_mode not in ("difference", "raw"):
+            raise InputError(f"unknown --input-mode {input_mode!r}; allowed: difference, raw")
+        if init is not None and not init.is_file():
+            raise InputError(f"--init model {str(init)!r} does not exist")
         kw = {"max_imbalance": max_imbalance} if data.is_dir() else {}
+        if classes is not None:
+            names = tuple(c.strip() for c in classes.split(",") if c.strip())
+            if not data.is_dir():
+                raise InputError("--classes names the class folders of an ImageFolder --data; an HDF5 dataset carries "
+                                 "its own classes")
+            if len(names) < 2 or len(set(names)) != len(names) or "none" not in names:
+                raise InputError(f"--classes {classes!r} must be two or more distinct names including 'none' (the "
+                                 "no-contact class)")
+            kw["classes"] = names
         ckpt = Path(str(out) + ".ckpt")
         if resume and not ckpt.is_file():
             raise InputError(f"--resume: there is no checkpoint {str(ckpt)!r} to continue from (training writes it "
@@ -145,7 +181,8 @@ def train_texture(
                           lr=p["lr"] if lr is None else lr,
                           patience=patience, seed=seed, augment=not no_augment, device=device, num_threads=threads,
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
-                          resume=resume, time_limit_s=time_limit_s)
+                          resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
+                          init_model=str(init) if init else None)
         tr = ds["train"]
         with _bar(cfg.epochs * len(tr), "train texture") as bar:
             clf, hist = train_classifier(tr, ds["val"], cfg, ds.classes, ds.frame_shape, progress=bar.update,
@@ -156,7 +193,8 @@ def train_texture(
         onnx_path = export_onnx(clf, out.with_suffix(".onnx"))
     except (ValueError, InputError) as exc:
         fail(exc, params={"max_imbalance": "--max-imbalance"})
-    res = {"out": str(out), "onnx": str(onnx_path), "input_size": list(hw), "n_train": len(tr),
+    res = {"out": str(out), "onnx": str(onnx_path), "input_size": list(clf.input_size), "n_train": len(tr),
+           "input_mode": clf.input_mode, "classes": list(clf.classes), "init": str(init) if init else None,
            "n_val": len(ds["val"]), "epochs_run": len(hist["epochs"]), "best_epoch": hist["best_epoch"] + 1,
            "best_val_acc": hist["best_val_acc"], "train_s": hist["train_s"], "load_s": hist["load_s"],
            "stopped": hist["stopped"], "device": clf.info["device"]}
@@ -234,22 +272,20 @@ def eval_texture(
             cal_src = ds["val"] if "val" in ds.splits else ds["train"]
             idx = np.random.default_rng(0).choice(len(cal_src), min(128, len(cal_src)), replace=False)
             cal = np.stack([cal_src.frame(int(i)) for i in idx])
-            q = tx.quantize_onnx(net.path, Path(tmp.name) / "m_int8.onnx", cal, "static")
+            # the activation ranges of one sensor's stream: its frames against one reference
+            ref0 = cal_src.reference(int(idx[0])) if net.referenced else None
+            q = tx.quantize_onnx(net.path, Path(tmp.name) / "m_int8.onnx", cal, "static", reference=ref0)
             net = tx.OnnxTextureModel(q, threads)
         if backend == "torch":
             import torch
 
             torch.set_num_threads(threads)
-        probs = []
         with _bar(len(sp), f"eval {split}") as bar:
-            for lo in range(0, len(sp), 64):
-                fr = np.stack([sp.frame(i) for i in range(lo, min(len(sp), lo + 64))])
-                probs.append(net.predict_proba(fr))
-                bar.update(len(fr))
-        probs = np.concatenate(probs)
+            probs = tx.predict_split(net, sp, progress=bar.update)
         res = tx.classification_metrics(sp.labels, probs.argmax(1), ds.classes)
         timing = np.stack([sp.frame(i) for i in range(0, len(sp), max(1, len(sp) // 20))])
-        res["ms_per_frame_median"] = tx.median_ms_per_frame(net, timing, repeat=repeat)
+        res["ms_per_frame_median"] = tx.median_ms_per_frame(net, timing, repeat=repeat,
+                                                            reference=sp.reference(0) if net.referenced else None)
         res.update(model=str(model), data=str(data), split=split, backend=backend + ("-int8" if int8 else ""),
                    input_size=list(net.input_size), threads=threads)
         if sequences > 0:
@@ -272,3 +308,96 @@ def eval_texture(
                f"{res['ms_per_frame_median']:.2f} ms/frame ({res['backend']})")
     for c, a in res["per_class_accuracy"].items():
         typer.echo(f"  {c:14s} {a if a is None else round(a, 4)}")
+
+
+def classify(
+    input_path: Path = typer.Argument(..., metavar="INPUT", help="A video file or a folder of frames (sorted by name)."),
+    model: Path = typer.Option(..., "--model", help="Texture model (.pt or .onnx) with referenced input."),
+    ref: Optional[Path] = typer.Option(None, "--ref", help="The sensor's no-contact frame (image); default: the "
+                                       "first frame of INPUT."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for the annotated video (classified.mp4, or "
+                                       ".avi when mp4v is not available) and classify.json."),
+    threads: int = typer.Option(1, "--threads", help="CPU threads (onnxruntime; the in-loop path uses 1)."),
+    rate_hz: float = typer.Option(30.0, "--rate-hz", help="Frame rate of a folder of frames [Hz] (a video's own "
+                                  "rate is used)."),
+    force: bool = ForceOpt,
+    as_json: bool = JsonOpt,
+) -> None:
+    """Contact and texture of every frame of a video or frame folder, against the sensor's reference."""
+    import numpy as np
+
+    from aerotact.files import staged_files
+    from aerotact.perception import texture as tx
+    from aerotact.perception.texture.frames_in import fit_frame, open_frames, read_image
+
+    try:
+        if threads < 1:
+            raise InputError(f"--threads {threads} must be >= 1")
+        if not (math.isfinite(rate_hz) and 0 < rate_hz <= 10_000):
+            raise InputError(f"--rate-hz {rate_hz:g} must be a frame rate in (0, 10000] Hz")
+        check_out(out, force)
+        if not model.is_file():
+            raise InputError(f"--model {str(model)!r} does not exist")
+        net = tx.load_model(model, threads, classes=None)
+        if not net.referenced:
+            raise InputError(f"model {str(model)!r} reads raw frames (input_mode 'raw'); classify reads frames relative "
+                             "to the sensor's reference: retrain it with `aerotact train texture`")
+        src = open_frames(input_path, net.frame_shape, rate_hz)
+        rec = tx.TextureRecognizer(net, frame_rate_hz=src.rate_hz)
+        if ref is not None:
+            rec.set_reference(fit_frame(read_image(ref), net.frame_shape, f"--ref {str(ref)!r}"))
+        per_frame, ms, shown = [], [], []
+        for k, (_, frame) in enumerate(src):
+            t0 = time.perf_counter()
+            est = rec.update(frame, k / src.rate_hz)
+            ms.append((time.perf_counter() - t0) * 1e3)
+            per_frame.append({"index": k, "label": est.texture, "p_none": float(est.probs[rec.none_id]),
+                              "belief": [float(v) for v in est.belief]})
+            if out is not None:
+                shown.append(_annotate(frame, est, rec.none_id))
+        res = {"frames": len(per_frame), "classes": list(net.classes), "per_frame": per_frame,
+               "ms_per_frame_median": float(np.median(ms)), "model": str(model), "input": str(input_path),
+               "reference": str(ref) if ref is not None else "first frame", "rate_hz": src.rate_hz}
+        if out is not None:
+            with staged_files(out) as stage:
+                video = _write_video(stage, shown, src.rate_hz)
+                (stage / "classify.json").write_text(json.dumps(jsonable(res), indent=1))
+            res["video"] = str(out / video.name)
+    except (ValueError, InputError) as exc:
+        fail(exc)
+    if as_json:
+        emit(res)
+        return
+    labels = [p["label"] for p in res["per_frame"]]
+    typer.echo(f"{res['frames']} frames, {sum(lab != 'none' for lab in labels)} in contact; "
+               f"{res['ms_per_frame_median']:.2f} ms/frame")
+
+
+def _annotate(frame, est, none_id: int):
+    """The frame (BGR, for the video) with the label and p(none) written on it."""
+    import cv2
+
+    img = cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
+    colour = (0, 200, 0) if est.texture == "none" else (0, 0, 255)
+    cv2.putText(img, f"{est.texture}  p(none) {est.probs[none_id]:.2f}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                colour, 1, cv2.LINE_AA)
+    return img
+
+
+def _write_video(folder: Path, frames: list, rate_hz: float) -> Path:
+    """Write BGR frames as ``classified.mp4`` (mp4v), else ``classified.avi`` (MJPG)."""
+    import cv2
+
+    h, w = frames[0].shape[:2]
+    for name, codec in (("classified.mp4", "mp4v"), ("classified.avi", "MJPG")):
+        path = folder / name
+        vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), float(rate_hz), (w, h))
+        if vw.isOpened():
+            for f in frames:
+                vw.write(f)
+            vw.release()
+            if path.is_file() and path.stat().st_size > 0:
+                return path
+        vw.release()
+        path.unlink(missing_ok=True)
+    raise ValueError("OpenCV could write neither an mp4v nor an MJPG video here")
