@@ -1,6 +1,7 @@
 """The texture verbs of the CLI: dataset, train and eval texture, and their error exits."""
 
 import json
+from pathlib import Path
 
 import typer
 from typer.testing import CliRunner
@@ -19,6 +20,7 @@ def _app():
     app.add_typer(ds, name="dataset")
     app.add_typer(tr, name="train")
     app.add_typer(ev, name="eval")
+    app.command("classify")(ct.classify)
     return app
 
 
@@ -42,6 +44,7 @@ def test_cli_dataset_train_eval(tmp_path):
     for k in ("accuracy", "per_class_accuracy", "classes", "confusion_matrix", "ms_per_frame_median"):
         assert k in d
     assert d["classes"] == list(TEXTURE_CLASSES) and (out / "confusion_matrix.png").is_file()
+    _classify_three_frames(app, runner, model, tmp_path)
     # bad input: exit 2 and "error: ..."
     other = tmp_path / "other.pt"
     r = runner.invoke(app, ["train", "texture", "--data", str(data), "--out", str(other), "--input-size", "7x7"])
@@ -54,3 +57,45 @@ def test_cli_dataset_train_eval(tmp_path):
     empty.mkdir()
     r = runner.invoke(app, ["train", "texture", "--data", str(empty), "--out", str(other)])
     assert r.exit_code == 2 and "no class folders" in r.output
+
+
+def _classify_three_frames(app, runner, model, tmp_path):
+    """classify --json on a folder of 3 frames: the first is the reference (p(none) of a zero
+    input, the same whatever the frame), --ref gives another, --out writes the video."""
+    import cv2
+    import numpy as np
+
+    from aerotact.perception.texture import TextureClassifier
+
+    folder, vid = tmp_path / "three", tmp_path / "vid"
+    folder.mkdir()
+    rng = np.random.default_rng(1)
+    ref = np.full((240, 320, 3), 120, np.uint8)
+    frames = [ref, ref.copy(), np.clip(ref + rng.normal(0, 40, ref.shape), 0, 255).astype(np.uint8)]
+    for i, f in enumerate(frames):
+        cv2.imwrite(str(folder / f"f{i}.png"), f)
+    r = runner.invoke(app, ["classify", str(folder), "--model", str(model), "--json", "--out", str(vid)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["frames"] == 3 and d["classes"] == list(TEXTURE_CLASSES) and d["ms_per_frame_median"] > 0
+    assert [p["index"] for p in d["per_frame"]] == [0, 1, 2]
+    clf = TextureClassifier.load(model)
+    p_zero = clf.predict_proba(ref, reference=ref)[0, 0]
+    # frames 0 and 1 equal the reference: zero input, the same p(none)
+    assert abs(d["per_frame"][0]["p_none"] - p_zero) < 1e-4 and abs(d["per_frame"][1]["p_none"] - p_zero) < 1e-4
+    assert all(len(p["belief"]) == len(TEXTURE_CLASSES) and abs(sum(p["belief"]) - 1) < 1e-6 for p in d["per_frame"])
+    video = Path(d["video"])
+    assert video.is_file() and video.stat().st_size > 0
+    cap = cv2.VideoCapture(str(video))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == 3
+    # --ref: the noisy frame as the reference, so frame 2 gives the zero input
+    cv2.imwrite(str(tmp_path / "ref.png"), frames[2])
+    r = runner.invoke(app, ["classify", str(folder), "--model", str(model), "--ref", str(tmp_path / "ref.png"),
+                            "--json"])
+    assert r.exit_code == 0, r.output
+    assert abs(json.loads(r.stdout)["per_frame"][2]["p_none"] - p_zero) < 1e-4
+    r = runner.invoke(app, ["classify", str(folder), "--model", str(model), "--json", "--out", str(vid)])
+    assert r.exit_code == 2 and "--force" in r.output

@@ -361,6 +361,33 @@ case("dataset-texture-seed-negative", *DT, "--per-class", "2", "--seed", "-1", "
      needles=("--seed",))
 case("dataset-texture-per-class-absurd", *DT, "--per-class", "100000000", "--out", "{tmp}/t.h5",
      needles=("--per-class",))
+case("dataset-texture-backgrounds-unknown", *DT, "--per-class", "2", "--backgrounds", "taxim:nosuch",
+     "--out", "{tmp}/t.h5", needles=("nosuch", "gelsight_mini"))
+case("dataset-texture-backgrounds-missing", *DT, "--per-class", "2", "--backgrounds", "{missing_frames}",
+     "--out", "{tmp}/t.h5", needles=("missing_frames", "taxim:"))
+case("dataset-texture-backgrounds-empty-folder", *DT, "--per-class", "2", "--backgrounds", "{emptydir}",
+     "--out", "{tmp}/t.h5", needles=("empty_folder", "no images"))
+case("dataset-texture-background-fraction", *DT, "--per-class", "2", "--background-fraction", "1.5",
+     "--out", "{tmp}/t.h5", needles=("--background-fraction",))
+
+# ---------------------------------------------------------------- train texture --init, classify
+TT = ("train", "texture", "--data", "{texture_h5}", "--out", "{tmp}/m.pt")
+case("train-texture-init-missing", *TT, "--init", "{missing_pt}", needles=("--init", "missing.pt"))
+case("train-texture-classes-on-h5", *TT, "--classes", "none,contact", needles=("--classes",))
+case("train-texture-input-mode", *TT, "--input-mode", "ratio", needles=("--input-mode", "ratio"))
+CL = ("classify", "{frames3}")
+case("classify-model-missing", *CL, "--model", "{missing_pt}", needles=("--model", "missing.pt"))
+case("classify-model-garbage", *CL, "--model", "{garbage_pt}", needles=("garbage.pt",))
+case("classify-model-raw", *CL, "--model", "{tex_raw_pt}", needles=("tex_raw.pt", "raw"))
+case("classify-input-missing", "classify", "{missing_frames}", "--model", "{tex_model_pt}",
+     needles=("missing_frames",))
+case("classify-input-empty-folder", "classify", "{emptydir}", "--model", "{tex_model_pt}",
+     needles=("empty_folder", "no frames"))
+case("classify-ref-other-size", *CL, "--model", "{tex_model_pt}", "--ref", "{ref_small_png}",
+     needles=("--ref", "100x100", "240x320"))
+case("classify-ref-grey", *CL, "--model", "{tex_model_pt}", "--ref", "{ref_grey_png}",
+     needles=("ref_grey.png", "colour"))
+case("classify-rate-zero", *CL, "--model", "{tex_model_pt}", "--rate-hz", "0", needles=("--rate-hz",))
 
 # ---------------------------------------------------------------- train force / eval force
 case("train-force-data-missing", "train", "force", "--data", "{missing_h5}", "--out", "{tmp}/m.force",

@@ -180,7 +180,28 @@ def _texture(root: Path) -> dict[str, Path]:
     h5 = root / "texture.h5"
     ds = generate_dataset(2, 0, 2, 2, config=TextureGenConfig(sensor_seeds=(0,), n_panels=1))
     save_dataset(ds, h5)
-    return {"texture_h5": h5}
+    return {"texture_h5": h5, **_texture_models(root)}
+
+
+def _texture_models(root: Path) -> dict[str, Path]:
+    """Untrained texture models of both input modes (the refusals do not need trained weights)
+    and frames for ``classify``: 3 good ones, a reference of another size, a grey one."""
+    import cv2
+    import numpy as np
+
+    from aerotact.perception.texture import TextureClassifier, build_resnet18
+
+    k = {"tex_model_pt": root / "tex_ref.pt", "tex_raw_pt": root / "tex_raw.pt", "frames3": root / "frames3",
+         "ref_small_png": root / "ref_100x100.png", "ref_grey_png": root / "ref_grey.png"}
+    TextureClassifier(build_resnet18(), input_size=(32, 40)).save(k["tex_model_pt"])
+    TextureClassifier(build_resnet18(), input_size=(32, 40), input_mode="raw").save(k["tex_raw_pt"])
+    k["frames3"].mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(3):
+        cv2.imwrite(str(k["frames3"] / f"{i}.png"), rng.integers(0, 255, (240, 320, 3), np.uint8))
+    cv2.imwrite(str(k["ref_small_png"]), np.zeros((100, 100, 3), np.uint8))
+    cv2.imwrite(str(k["ref_grey_png"]), np.zeros((240, 320), np.uint8))
+    return k
 
 
 def _plain(root: Path) -> dict[str, Path]:
