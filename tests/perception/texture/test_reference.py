@@ -100,7 +100,7 @@ def test_fine_tuning_starts_from_the_model_with_a_new_head(tiny_model, tmp_path)
     clf, _, d, _ = tiny_model
     clf.save(tmp_path / "init.pt")
     tr, va = SyntheticFrames(2, 5), SyntheticFrames(1, 6)
-    cfg = TrainConfig(init_model=str(tmp_path / "init.pt"), epochs=1, batch_size=4, num_threads=2, augment=False,
+    cfg = TrainConfig(init_model=str(tmp_path / "init.pt"), epochs=1, batch_size=4, num_threads=1, augment=False,
                       input_size=(64, 80), input_mode="raw")
     ft, hist = train_classifier(_Subset(tr, range(len(tr))), _Subset(va, range(len(va))), cfg,
                                 classes=("none", "contact"))
