@@ -124,6 +124,10 @@ def train_texture(
     patience: int = typer.Option(3, "--patience", help="Early stopping on val accuracy (0: off)."),
     seed: int = typer.Option(0, "--seed"),
     no_augment: bool = typer.Option(False, "--no-augment", help="Turn augmentation off."),
+    variation_fraction: Optional[float] = typer.Option(
+        None, "--variation-fraction", help="Fraction of training frames given the sensor-variation augmentation "
+        "(illumination colour and gradient, gain, blur), in [0, 1]; the others get the light one. Default: "
+        "TrainConfig's."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
@@ -156,6 +160,9 @@ def train_texture(
         hw = parse_input_size(input_size or p["input_size"])
         if input_mode not in ("difference", "raw"):
             raise InputError(f"unknown --input-mode {input_mode!r}; allowed: difference, raw")
+        if variation_fraction is not None and not 0.0 <= variation_fraction <= 1.0:
+            raise InputError(f"--variation-fraction {variation_fraction} must lie in [0, 1] (the fraction of "
+                             "training frames given the sensor-variation augmentation)")
         if init is not None and not init.is_file():
             raise InputError(f"--init model {str(init)!r} does not exist")
         kw = {"max_imbalance": max_imbalance} if data.is_dir() else {}
@@ -182,7 +189,8 @@ def train_texture(
                           patience=patience, seed=seed, augment=not no_augment, device=device, num_threads=threads,
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
                           resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
-                          init_model=str(init) if init else None)
+                          init_model=str(init) if init else None,
+                          **({} if variation_fraction is None else {"variation_fraction": variation_fraction}))
         tr = ds["train"]
         with _bar(cfg.epochs * len(tr), "train texture") as bar:
             clf, hist = train_classifier(tr, ds["val"], cfg, ds.classes, ds.frame_shape, progress=bar.update,

@@ -136,3 +136,22 @@ def test_taxim_real_frames_and_background_compositing():
     same[100:120, 100:120] = False
     np.testing.assert_array_equal(f[same], r[same])
     assert (f[~same].astype(int) - r[~same]).mean() > 10
+
+
+def test_variation_fraction_selects_which_frames_get_the_sensor_variation_ranges():
+    from aerotact.perception.texture.train import _augment
+
+    # a flat grey frame + reference: what comes out is the draw's gain per channel (shift and blur
+    # keep a flat image flat), so the light range U(0.9, 1.1) x U(0.97, 1.03) is visible as such
+    x = np.full((200, 16, 20, 6), 100, np.uint8)
+    ratio = {}
+    for frac in (0.0, 0.5, 1.0):
+        a = _augment(x, np.random.default_rng(0), frac).astype(np.float64)
+        r = a[..., :3].mean((1, 2)) / 100.0
+        np.testing.assert_allclose(a[..., 3:].mean((1, 2)) / 100.0, r, atol=0.02)  # frame and reference alike
+        ratio[frac] = np.abs(r - 1).max(1)
+    light = 1.1 * 1.03 - 1 + 0.01
+    assert (ratio[0.0] <= light).all()
+    outside = {f: float((v > light).mean()) for f, v in ratio.items()}
+    # most variation draws leave the light range (0.86 here), about half of them at a fraction 0.5
+    assert outside[1.0] > 0.7 and 0.25 < outside[0.5] < 0.6

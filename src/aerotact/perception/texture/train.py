@@ -87,10 +87,16 @@ class TrainConfig(BlockConfig):
     weight_decay: float = Field(1e-4, ge=0, description="[1] AdamW weight decay.")
     augment: bool = Field(
         True, description="Augmentation, the same draw on a frame and its reference (they come from one sensor): "
-        "shift +-3 % of the size (reflected border); illumination colour per channel U(0.75, 1.25) and a linear "
-        "gradient of up to +-20 % across the view; gain U(0.8, 1.2); Gaussian blur sigma U(0, 1.2) px with "
-        "probability 0.3; then per image Gaussian noise U(0, 3) grey levels. No flips or rotations by 90 deg: the "
-        "LED lighting is directional, so those make images the sensor cannot produce.")
+        "shift +-3 % of the size (reflected border), then either the light ranges (gain U(0.9, 1.1) times "
+        "U(0.97, 1.03) per channel, noise U(0, 2) grey levels) or, for a fraction variation_fraction of the frames, "
+        "the sensor-variation ranges (illumination colour per channel U(0.75, 1.25) and a linear gradient of up to "
+        "+-20 % across the view; gain U(0.8, 1.2); Gaussian blur sigma U(0, 1.2) px with probability 0.3; noise "
+        "U(0, 3) grey levels); the noise is drawn per image. No flips or rotations by 90 deg: the LED lighting is "
+        "directional, so those make images the sensor cannot produce.")
+    variation_fraction: float = Field(
+        1.0, ge=0, le=1, description="[1] Fraction of the training frames (drawn per frame) augmented with the "
+        "sensor-variation ranges of `augment`, the rest with the light ones. 1: all (what the real-sensor checks "
+        "of docs/texture.md were measured with).")
     input_mode: Literal["difference", "raw"] = Field(
         "difference", description="'difference': the network reads each frame minus its sensor's no-contact "
         "reference (docs/texture.md, 'Real sensors'); 'raw': the frame alone (format /2 behaviour).")
@@ -160,25 +166,31 @@ def _net_input(xb: np.ndarray, mean, std) -> np.ndarray:
     return normalise(xb, mean, std)
 
 
-def _augment(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _augment(x: np.ndarray, rng: np.random.Generator, variation_fraction: float = 1.0) -> np.ndarray:
     """(N, h, w, 3|6) uint8 (frame, or frame + reference) -> augmented uint8 (see
     ``TrainConfig.augment``): one geometric and photometric draw for both images of a pair,
-    their own noise."""
+    their own noise. A fraction ``variation_fraction`` of the frames (drawn per frame) gets the
+    sensor-variation ranges, the others the light ones."""
     n, h, w, ch = x.shape
     out = np.empty_like(x)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     xx, yy = xx / max(1, w - 1) - 0.5, yy / max(1, h - 1) - 0.5
+    varied = rng.random(n) < variation_fraction
     for i in range(n):
         dx, dy = rng.uniform(-0.03, 0.03, 2) * (w, h)
         M = np.array([[1, 0, dx], [0, 1, dy]], np.float32)
         img = cv2.warpAffine(x[i], M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         if img.ndim == 2:
             img = img[..., None]
-        colour = float(rng.uniform(0.8, 1.2)) * rng.uniform(0.75, 1.25, 3).astype(np.float32)
-        gx, gy = rng.uniform(-0.2, 0.2, 2)
-        ramp = (1.0 + gx * xx + gy * yy).astype(np.float32)[..., None]
-        sigma = float(rng.uniform(0.0, 1.2)) if rng.random() < 0.3 else 0.0
-        noise = float(rng.uniform(0, 3.0))
+        if varied[i]:
+            colour = float(rng.uniform(0.8, 1.2)) * rng.uniform(0.75, 1.25, 3).astype(np.float32)
+            gx, gy = rng.uniform(-0.2, 0.2, 2)
+            ramp = (1.0 + gx * xx + gy * yy).astype(np.float32)[..., None]
+            sigma = float(rng.uniform(0.0, 1.2)) if rng.random() < 0.3 else 0.0
+            noise = float(rng.uniform(0, 3.0))
+        else:
+            colour = float(rng.uniform(0.9, 1.1)) * rng.uniform(0.97, 1.03, 3).astype(np.float32)
+            ramp, sigma, noise = np.float32(1.0), 0.0, float(rng.uniform(0, 2.0))
         for lo in range(0, ch, 3):
             f = img[..., lo:lo + 3].astype(np.float32) * colour * ramp
             if sigma > 0.3:
@@ -358,7 +370,7 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
             continue
         xb = frames.batch(idx)
         if cfg.augment:
-            xb = _augment(xb, run.rng)
+            xb = _augment(xb, run.rng, cfg.variation_fraction)
         x = torch.from_numpy(_net_input(xb, run.mean, run.std)).to(dev)
         yb = torch.from_numpy(y[idx]).to(dev)
         run.opt.zero_grad(set_to_none=True)
