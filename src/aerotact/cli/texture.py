@@ -126,8 +126,9 @@ def train_texture(
     no_augment: bool = typer.Option(False, "--no-augment", help="Turn augmentation off."),
     variation_fraction: Optional[float] = typer.Option(
         None, "--variation-fraction", help="Fraction of training frames given the sensor-variation augmentation "
-        "(illumination colour and gradient, gain, blur), in [0, 1]; the others get the light one. Default: "
-        "TrainConfig's."),
+        "(illumination colour and gradient, gain, blur), in [0, 1]; the others get the light one (shift, gain, "
+        "noise). Default 0: the variation ranges cost simulated accuracy and did not help on real sensors "
+        "(docs/texture.md)."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),

@@ -94,9 +94,10 @@ class TrainConfig(BlockConfig):
         "U(0, 3) grey levels); the noise is drawn per image. No flips or rotations by 90 deg: the LED lighting is "
         "directional, so those make images the sensor cannot produce.")
     variation_fraction: float = Field(
-        1.0, ge=0, le=1, description="[1] Fraction of the training frames (drawn per frame) augmented with the "
-        "sensor-variation ranges of `augment`, the rest with the light ones. 1: all (what the real-sensor checks "
-        "of docs/texture.md were measured with).")
+        0.0, ge=0, le=1, description="[1] Fraction of the training frames (drawn per frame) augmented with the "
+        "sensor-variation ranges of `augment`, the rest with the light ones. 0 (light only) keeps the simulated "
+        "accuracy on the default sensors' test frames at the quick preset (97.9 %; 94.6 % at 1) and passes the "
+        "real-sensor checks (docs/texture.md, 'Simulated accuracy').")
     input_mode: Literal["difference", "raw"] = Field(
         "difference", description="'difference': the network reads each frame minus its sensor's no-contact "
         "reference (docs/texture.md, 'Real sensors'); 'raw': the frame alone (format /2 behaviour).")
@@ -166,7 +167,7 @@ def _net_input(xb: np.ndarray, mean, std) -> np.ndarray:
     return normalise(xb, mean, std)
 
 
-def _augment(x: np.ndarray, rng: np.random.Generator, variation_fraction: float = 1.0) -> np.ndarray:
+def _augment(x: np.ndarray, rng: np.random.Generator, variation_fraction: float = 0.0) -> np.ndarray:
     """(N, h, w, 3|6) uint8 (frame, or frame + reference) -> augmented uint8 (see
     ``TrainConfig.augment``): one geometric and photometric draw for both images of a pair,
     their own noise. A fraction ``variation_fraction`` of the frames (drawn per frame) gets the
