@@ -5,8 +5,8 @@ In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint
 Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the weights of the
      best validation epoch, and the training history.
 
-AdamW, one-cycle LR, augmentation for sensor-to-sensor variation applied to a frame and its
-reference alike (:class:`TrainConfig`), early stopping on validation accuracy, a checkpoint
+AdamW, one-cycle LR, augmentation applied to a frame and its reference alike (light ranges, and
+the sensor-variation ranges on a fraction ``variation_fraction`` of the frames; :class:`TrainConfig`), early stopping on validation accuracy, a checkpoint
 after every epoch and resume from it; fine-tuning starts from a trained model
 (``TrainConfig.init_model``). PyTorch is imported only when training starts.
 
