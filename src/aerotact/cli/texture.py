@@ -54,8 +54,8 @@ def dataset_texture(
         None, "--backgrounds", help="Real no-contact backgrounds to lay simulated contacts on, comma-separated: "
         "taxim:gelsight_mini, taxim:gelsight (the taxim package's real sensors) or a folder of your sensor's "
         "no-contact PNG/JPEG frames. Leave the sensor you validate on out."),
-    background_fraction: float = typer.Option(0.5, "--background-fraction", help="Fraction of frames laid on "
-                                              "--backgrounds."),
+    background_fraction: float = typer.Option(0.25, "--background-fraction", help="Fraction of frames laid on "
+                                              "--backgrounds (docs/texture.md: at 0.5 one held-out sensor failed)."),
     no_sensor_variation: bool = typer.Option(False, "--no-sensor-variation", help="Every simulated sensor with the "
                                              "default marker layout (no spacing/size/darkness/missing variation)."),
     out: Path = typer.Option(..., "--out", help="HDF5 file to write."),

@@ -103,8 +103,9 @@ class TextureGenConfig(BlockConfig):
         (), description="Real no-contact frames the simulated contacts are also laid on: 'taxim:gelsight_mini', "
         "'taxim:gelsight' (the taxim package's real sensors) or folders of PNG/JPEG frames "
         "(datasets.texture.real). Empty: the simulated sensors' own backgrounds only.")
-    background_fraction: float = Field(0.5, ge=0, le=1, description="[1] Fraction of frames laid on one of "
-                                       "`backgrounds` (when given).")
+    background_fraction: float = Field(0.25, ge=0, le=1, description="[1] Fraction of frames laid on one of "
+                                       "`backgrounds` (when given). 0.25: the one share at which both taxim sensors, "
+                                       "each held out in turn, pass their checks (docs/texture.md; 0.5 failed one).")
     reference_drift: float = Field(0.03, ge=0, lt=1, description="[1] Lighting drift between a frame and its "
                                    "no-contact reference: the frame's gain U(1 - d, 1 + d) times the reference's.")
 
