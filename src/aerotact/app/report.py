@@ -314,14 +314,24 @@ def _force_tracking_blocks(ft: dict, figs: dict, config) -> list:
               "the source's own reading (the paper's measure) and against simulated ground truth, positions in the wall plane during force control. The F/T is re-tared on the "
               "free flight before the touch; the fused filter carries bias states for the F/T drift and the tactile "
               "offset and measures the tactile noise in the contact. Paper: real flights, forces against the sensors' "
-              "own readings. Our position errors are "
-              "sub-millimetre because the simulated vehicle has no aerodynamic disturbance or model error unless a "
-              "condition adds one (docs/force_control.md has wind, tilt, force-reference and bias runs)."),
+              "own readings. " + _plant_sentence(config)),
     ]
     if "force_traces" in figs:
         blocks.append(("img", figs["force_traces"], "Push force (true and as the controller measured it) and "
                        "in-plane position error per source, force-control phase shaded (like the paper's Fig. 3)."))
     return blocks
+
+
+def _plant_sentence(config) -> str:
+    """What the flights' plant was, and what that means for the position errors."""
+    if config.realism.profile == "lab":
+        return ("The plant is the lab realism profile (docs/realism.md): a vehicle drawn off its model per seed, "
+                "Dryden air, rotor and wall aerodynamics and timing jitter, so the position errors are of the "
+                "paper's size (millimetres); the F/T-only column's wall terms were fitted to the paper's, the other "
+                "columns are predictions.")
+    return ("The plant is ideal (the vehicle is its own model, no air or wall aerodynamics): the position errors are "
+            "sub-millimetre (docs/force_control.md has wind, tilt, force-reference and bias runs; --realism lab "
+            "makes them the paper's size).")
 
 
 def _texture_blocks(ts: dict, texture_eval: dict, figs: dict) -> list:
