@@ -263,12 +263,9 @@ class SimPlant:
             raise ValueError(f"rotor thrust command at t={cmd.t} s must be {n} finite thrusts [N], got "
                              f"{np.asarray(thrusts).tolist()}")
         real = self.realism
-        if real is None:
-            self.motors.command_thrusts(thrusts)
-            self._profile = self.motors.advance(self.command_divisor, self.dt)
-        else:
-            self.motors.command_thrusts(real.quantise(thrusts))
-            self._profile = self.motors.advance(self.command_divisor, self.dt, real.command_delay())
+        self.motors.command_thrusts(thrusts if real is None else real.quantise(thrusts))
+        delay = 0.0 if real is None else real.command_delay()
+        self._profile = self.motors.advance(self.command_divisor, self.dt, delay)
         self._j = 0
         if self.faults:
             self.faults.update(cmd.t, self.world)

@@ -80,10 +80,7 @@ class MotorModel:
             # exp(-k dt / tau) for k = 0 .. n_steps (the last row is the state after the period)
             decay = np.exp(-np.arange(n_steps + 1)[:, None] * dt / self.tau_s)
             self._decay_cache[key] = decay
-        w = self.omega_cmd + (self.omega - self.omega_cmd) * decay
-        self.omega = w[-1].copy()
-        ws = w[:-1]
-        return self.k_f * ws * ws
+        return self._follow(self.omega_cmd + (self.omega - self.omega_cmd) * decay)
 
     def _advance_late(self, n_steps: int, dt: float, delay_s: float) -> np.ndarray:
         if not (0.0 < delay_s < n_steps * dt):
@@ -93,7 +90,11 @@ class MotorModel:
         w_old = w_prev + (self.omega - w_prev) * np.exp(-t / self.tau_s)
         w_d = w_prev + (self.omega - w_prev) * np.exp(-delay_s / self.tau_s)  # the speed when it arrives
         w_new = w_cmd + (w_d - w_cmd) * np.exp(-np.maximum(t - delay_s, 0.0) / self.tau_s)
-        w = np.where(t < delay_s, w_old, w_new)
+        return self._follow(np.where(t < delay_s, w_old, w_new))
+
+    def _follow(self, w: np.ndarray) -> np.ndarray:
+        """Take the speeds ``w`` (n_steps + 1, n) of a period: the last is the state after it;
+        return the thrust of each step [N]."""
         self.omega = w[-1].copy()
         ws = w[:-1]
         return self.k_f * ws * ws

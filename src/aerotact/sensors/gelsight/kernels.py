@@ -10,8 +10,7 @@ Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the ref
 
 - bit for bit with the NumPy passes (exact operations only: +, -, *, /, sqrt, min, max, and
   NumPy's own search for ``interp``): ``hertz_height_parts``/``hertz_height_combine``,
-  ``hertz_pressure``, ``slope_inside``, ``marker_coverage``, ``contact_shading``,
-  ``relief_imprint``, ``noisy_uint8``;
+  ``hertz_pressure``, ``slope_inside``, ``marker_coverage``, ``relief_imprint``, ``noisy_uint8``;
 - to the rounding level (issue 18's second step; the flights' statistics over 10 seeds before
   and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
   within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
@@ -28,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_shading", "contact_shading_gains",
+__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_shading_gains",
            "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
            "noisy_uint8", "relief_imprint", "slope_inside"]
 
@@ -42,48 +41,6 @@ AVAILABLE = _nb is not None
 
 def _jit(fn):
     return _nb.njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else None
-
-
-def _contact_shading(h, r0, r1, c0, c1, p, p2, led, shade0, weights, vig, img):  # pragma: no cover - compiled
-    """img[y, x, c] += sum_k W[c, k] (max(n . l_k, 0) - n0 . l_k) vig over the box rows r0:r1,
-    columns c0:c1 of the height map ``h`` (H, W), the normals from np.gradient of the box
-    (central differences inside, one-sided at the box edges). Row by row in contiguous
-    buffers, so that the compiler can vectorise each pass."""
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
-    wb = c1 - c0
-    gx = np.empty(wb, np.float32)
-    gy = np.empty(wb, np.float32)
-    inv = np.empty(wb, np.float32)
-    d = np.empty((3, wb), np.float32)
-    acc = np.empty(wb, np.float32)
-    for y in range(r0, r1):
-        if y == r0:
-            up, dn, dy = y + 1, y, p
-        elif y == r1 - 1:
-            up, dn, dy = y, y - 1, p
-        else:
-            up, dn, dy = y + 1, y - 1, p2
-        for j in range(wb):
-            gy[j] = (h[up, c0 + j] - h[dn, c0 + j]) / dy
-        gx[0] = (h[y, c0 + 1] - h[y, c0]) / p
-        for j in range(1, wb - 1):
-            gx[j] = (h[y, c0 + j + 1] - h[y, c0 + j - 1]) / p2
-        gx[wb - 1] = (h[y, c1 - 1] - h[y, c1 - 2]) / p
-        for j in range(wb):
-            inv[j] = one / np.sqrt(one + gx[j] * gx[j] + gy[j] * gy[j])
-        for k in range(3):
-            lx, ly, lz, s0 = led[k, 0], led[k, 1], led[k, 2], shade0[k]
-            for j in range(wb):
-                s = (lz - lx * gx[j] - ly * gy[j]) * inv[j]
-                d[k, j] = max(s, zero) - s0
-        for c in range(3):
-            for j in range(wb):
-                x = c0 + j
-                acc[j] = (weights[c, 0, y, x] * d[0, j] + weights[c, 1, y, x] * d[1, j]
-                          + weights[c, 2, y, x] * d[2, j]) * vig[y, x]
-            for j in range(wb):
-                img[y, c0 + j, c] += acc[j]
 
 
 def _hertz_height_parts(x, y, cx, cy, a, a2, ell):  # pragma: no cover - compiled
@@ -132,7 +89,6 @@ def _hertz_height_combine(r, r_out, asin, root, damp, a, d, two_a2, pi_R, two_R)
     return out
 
 
-contact_shading = _jit(_contact_shading)
 hertz_height_parts = _jit(_hertz_height_parts)
 hertz_height_combine = _jit(_hertz_height_combine)
 
@@ -355,9 +311,13 @@ def hertz_height(x, y, cx, cy, a, d, R, ell):
 
 
 def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, img):  # pragma: no cover - compiled
-    """:func:`_contact_shading` with the weight maps factored, W[c, k] vig = gain[c, k] fv[k]
-    (``fv[k]`` = LED k's falloff times the vignetting, (3, H, W)): three maps read per pixel
-    instead of ten. Products in another order than W[c, k] d_k vig: equal to the rounding level.
+    """img[y, x, c] = bg[y, x, c] + sum_k gain[c, k] fv[k, y, x] (max(n . l_k, 0) - n0 . l_k) over
+    the box rows r0:r1, columns c0:c1 of the height map ``h`` (H, W), the normals from
+    np.gradient of the box (central differences inside, one-sided at the box edges); row by row
+    in contiguous buffers, so that the compiler can vectorise each pass. The renderer's weight
+    maps factored, W[c, k] vig = gain[c, k] fv[k] (``fv[k]`` = LED k's falloff times the
+    vignetting, (3, H, W)): three maps read per pixel instead of ten. Products in another order
+    than W[c, k] d_k vig: equal to the rounding level.
     Writes ``img`` = ``bg`` plus the change (the background's copy and the sum in one pass)."""
     for y in range(img.shape[0]):
         if y < r0 or y >= r1:
