@@ -46,7 +46,7 @@ out, model, pace = Path(sys.argv[1]), sys.argv[2], (float(sys.argv[3]) if sys.ar
 
 class Counting(FlightLog):
     def vehicle(self, t, *a, **k):  # the first call of a record tick: what came before it
-        sys.stdout.write(f"{t:.2f} {sum(self.counts.values())}\\n")
+        sys.stdout.write(f"{t!r} {sum(self.counts.values())}\\n")
         sys.stdout.flush()
         super().vehicle(t, *a, **k)
 
