@@ -663,6 +663,9 @@ sweep("sweep-spec-not-yaml", "flight: [hover\n", needles=("YAML",))
 sweep("sweep-spec-list", "- hover\n", needles=("mapping",))
 sweep("sweep-unknown-key", _SW + "gird: {sim.duration_s: [3.0]}\n", needles=("gird", "unknown key"))
 sweep("sweep-unknown-flight", "flight: hoover\nseeds: 1\n", needles=("hoover", "hover"))
+sweep("sweep-realism-unknown", _SW, "--realism", "field", needles=("field", "ideal", "lab"))
+sweep("sweep-realism-and-grid", _SW + "grid: {realism.profile: [ideal, lab]}\n", "--realism", "lab",
+      needles=("--realism", "grid"))
 sweep("sweep-path-missing", _SW + "grid: {onboard.force.F_ref: [3.0]}\n", needles=("onboard.force.F_ref", "F_ref_n"))
 sweep("sweep-path-typo-section", _SW + "grid: {disturbance.wind_mps: [1.0]}\n",
       needles=("disturbance.wind_mps", "disturbances.wind_mps"))

@@ -125,3 +125,14 @@ def test_the_spec_in_the_docs_is_valid():
     s = parse_spec(yaml.safe_load(block))
     assert s.factors == ["onboard.force_source", "onboard.force.F_ref_n", "disturbances.wind_mps",
                          "sensors.ft.bias_walk_n_sqrt_s", "onboard.fusion.bias_states"]
+
+
+def test_the_realism_flag_fixes_every_flights_profile():
+    from aerotact.cli.common import InputError
+    from aerotact.cli.sweep import _with_realism
+
+    flights = expand(_with_realism(spec(), "lab"))
+    assert [f.config.realism.profile for f in flights] == ["lab", "lab"]
+    assert {f.config.realism.profile for f in expand(spec())} == {"ideal"}
+    with pytest.raises(InputError, match="grid varies"):
+        _with_realism(spec(grid={"realism.profile": ["ideal", "lab"]}), "lab")

@@ -57,6 +57,17 @@ def _term_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, old)
 
 
+def _with_realism(s, profile: str):
+    """The spec with ``realism.profile`` fixed (``--realism``)."""
+    from aerotact.sim.realism import PROFILES
+
+    if profile not in PROFILES:
+        raise InputError(f"unknown --realism {profile!r}; known: {', '.join(PROFILES)}")
+    if "realism.profile" in s.grid:
+        raise InputError("--realism fixes realism.profile, which the spec's grid varies; give one of the two")
+    return s.model_copy(update={"set": {**s.set, "realism.profile": profile}})
+
+
 def sweep(
     spec: Path = typer.Argument(..., help="Sweep spec (YAML; docs/sweeps.md).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Folder for results.parquet, summary.md, fig_*.png, spec.yaml, "
@@ -73,6 +84,10 @@ def sweep(
                                                "spec's models.force (default: onboard.tactile.force_model)."),
     texture_model: Optional[Path] = typer.Option(None, "--texture-model", help="Texture model (.onnx or .pt), "
                                                  "instead of the spec's models.texture."),
+    realism: Optional[str] = typer.Option(None, "--realism", help="How real the simulated plant is: ideal (the "
+                                          "vehicle is its model) | lab (model error, Dryden air, rotor and wall "
+                                          "aerodynamics, timing; docs/realism.md). Sets realism.profile for every "
+                                          "flight (as the spec's set)."),
     logs: bool = typer.Option(False, "--logs", help="Write each flight's MCAP log to DIR/logs/."),
     no_figures: bool = typer.Option(False, "--no-figures", help="Write summary.md without the figures."),
     force: bool = ForceOpt,
@@ -103,6 +118,8 @@ def sweep(
 
                 s = s.model_copy(update={"models": ModelsSpec(force=force_model or s.models.force,
                                                               texture=texture_model or s.models.texture)})
+            if realism is not None:
+                s = _with_realism(s, realism)
             p = prepare(s, out, force=force)
             check_address(address)
             # nothing left to fly (a rerun of a finished sweep): no runtime to start
