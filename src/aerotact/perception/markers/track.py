@@ -31,6 +31,7 @@ from enum import IntEnum
 import cv2
 import numpy as np
 
+from aerotact.perception.markers import lk as _lk
 from aerotact.perception.markers.detect import MarkerGrid, detect_markers
 from aerotact.perception.markers.image import check_color_order, check_reference, odd_size, read_only, to_gray
 
@@ -145,6 +146,11 @@ class MarkerTracker:
         neighbours', in grid spacings, before it is rejected.
     redetect : bool
         Try blob re-detection before interpolating a rejected marker.
+    lk : {"compiled", "opencv"}
+        The LK implementation: ``compiled`` (:class:`~aerotact.perception.markers.lk.ReferenceLK`,
+        the reference's windows built once; the default where numba loads) or OpenCV's
+        ``calcOpticalFlowPyrLK`` (the same method in fixed point, rebuilding the reference's
+        pyramid every frame). They agree to about 0.002 px.
 
     Raises
     ------
@@ -165,6 +171,7 @@ class MarkerTracker:
         min_darkness_fraction: float = 0.35,
         max_neighbour_jump: float = 0.5,
         redetect: bool = True,
+        lk: str | None = None,
     ) -> None:
         reference_frame = check_reference(reference_frame)
         self.color_order = check_color_order(color_order)
@@ -199,6 +206,11 @@ class MarkerTracker:
         self.min_darkness_fraction = float(min_darkness_fraction)
         self.max_neighbour_jump = float(max_neighbour_jump)
         self.redetect = bool(redetect)
+        if lk is None:
+            lk = "compiled" if _lk.AVAILABLE else "opencv"
+        if lk not in ("compiled", "opencv") or (lk == "compiled" and not _lk.AVAILABLE):
+            raise ValueError(f"lk={lk!r}; allowed: 'opencv', or 'compiled' where numba loads")
+        self.lk = lk
         self._criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.01)
         diam = grid.marker_diameter_px
         kb = odd_size(2.0 * diam + 3)
@@ -213,6 +225,9 @@ class MarkerTracker:
         self._ref_dark = self._sample(ref_map, self.reference_px).astype(np.float64)
         self._dark_floor = self.min_darkness_fraction * self._ref_dark
         self._ref_map = ref_map
+        self._ref_lk = (_lk.ReferenceLK(ref_map, self.reference_px, self.win_size[0], self.pyramid_levels,
+                                        max_iter=self._criteria[1], eps_px=self._criteria[2])
+                        if lk == "compiled" else None)
         # grid neighbours among the selected markers (Chebyshev distance 1), padded with -1
         gi = self.grid_index
         cheb = np.max(np.abs(gi[:, None, :] - gi[None, :, :]), axis=2)
@@ -297,7 +312,8 @@ class MarkerTracker:
         if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
             return False
         sub = frame[::8, ::8]
-        return bool(sub.max() >= 16 and int(sub.max()) - int(sub.min()) >= 8)
+        hi, lo = _lk.frame_range(sub) if _lk.AVAILABLE else (int(sub.max()), int(sub.min()))
+        return bool(hi >= 16 and int(hi) - int(lo) >= 8)
 
     def _neighbour_estimate(self, disp: np.ndarray, ok: np.ndarray, i: int):
         """Displacement of marker i from its valid neighbours: affine fit, else median."""
@@ -344,6 +360,42 @@ class MarkerTracker:
         ys, xs = np.mgrid[0 : sub.shape[0], 0 : sub.shape[1]]
         return np.array([(wgt * xs).sum() / s + x0, (wgt * ys).sum() / s + y0])
 
+    def _checks(self, bmap: np.ndarray, pos: np.ndarray, status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Displacements (N, 2) and acceptance (N,) of LK's points: compiled where numba loads
+        (:func:`~aerotact.perception.markers.lk.track_checks`), else :meth:`_checks_numpy`."""
+        if not _lk.AVAILABLE:  # pragma: no cover
+            return self._checks_numpy(bmap, pos, status)
+        disp = np.empty_like(self.reference_px)
+        ok = np.empty(self.n_markers, dtype=bool)
+        _lk.track_checks(bmap, pos, status, self.reference_px, self._prev_disp, self._edge_px, self._dark_floor,
+                         self._nbr_idx, self._nbr_mask, self._jump2_max, disp, ok)
+        return disp, ok
+
+    def _checks_numpy(self, bmap: np.ndarray, pos: np.ndarray, status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The checks of :meth:`_checks` in NumPy (the reference the compiled pass is tested on)."""
+        pos = pos.copy()
+        h, w = self.shape
+        x, y = pos[:, 0], pos[:, 1]
+        # a marker closer to the border than its radius is cut (LK and centroids are biased);
+        # NaN fails every comparison, so non-finite points drop out here too
+        e = self._edge_px
+        ok = (status == 1) & (x >= e) & (x <= w - 1 - e) & (y >= e) & (y <= h - 1 - e)
+        if not ok.all():
+            pos[~ok] = self.reference_px[~ok] + self._prev_disp[~ok]
+        ok &= self._sample(bmap, pos) >= self._dark_floor
+        disp = pos - self.reference_px
+        # neighbour consistency: |d_i - median_j d_j| <= max_neighbour_jump * spacing,
+        # over the valid grid neighbours j of i (checked when i has at least 2)
+        nok = ok[self._nbr_idx] & self._nbr_mask
+        cnt = nok.sum(axis=1)
+        nd = np.where(nok[:, :, None], disp[self._nbr_idx], np.inf)
+        nd.sort(axis=1)
+        rows = self._rows
+        med = 0.5 * (nd[rows, np.maximum(cnt - 1, 0) // 2] + nd[rows, cnt // 2])
+        jump2 = np.einsum("ij,ij->i", disp - med, disp - med)
+        ok &= ~((cnt >= 2) & (jump2 > self._jump2_max))
+        return disp, ok
+
     # ---------------------------------------------------------------- per frame
 
     def update(self, frame: np.ndarray) -> MarkerField:
@@ -368,38 +420,22 @@ class MarkerTracker:
         if not self._frame_ok(frame):
             return self._invalid()
         bmap = self.blob_map(frame)
-        guess = (self.reference_px + self._prev_disp).astype(np.float32).reshape(-1, 1, 2)
-        nxt, status, _err = cv2.calcOpticalFlowPyrLK(
-            self._ref_map,
-            bmap,
-            self._ref32,
-            guess,
-            winSize=self.win_size,
-            maxLevel=self.pyramid_levels,
-            criteria=self._criteria,
-            flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-        )
-        pos = nxt.reshape(-1, 2).astype(np.float64)
-        h, w = self.shape
-        x, y = pos[:, 0], pos[:, 1]
-        # a marker closer to the border than its radius is cut (LK and centroids are biased);
-        # NaN fails every comparison, so non-finite points drop out here too
-        e = self._edge_px
-        ok = (status.reshape(-1) == 1) & (x >= e) & (x <= w - 1 - e) & (y >= e) & (y <= h - 1 - e)
-        if not ok.all():
-            pos[~ok] = self.reference_px[~ok] + self._prev_disp[~ok]
-        ok &= self._sample(bmap, pos) >= self._dark_floor
-        disp = pos - self.reference_px
-        # neighbour consistency: |d_i - median_j d_j| <= max_neighbour_jump * spacing,
-        # over the valid grid neighbours j of i (checked when i has at least 2)
-        nok = ok[self._nbr_idx] & self._nbr_mask
-        cnt = nok.sum(axis=1)
-        nd = np.where(nok[:, :, None], disp[self._nbr_idx], np.inf)
-        nd.sort(axis=1)
-        rows = self._rows
-        med = 0.5 * (nd[rows, np.maximum(cnt - 1, 0) // 2] + nd[rows, cnt // 2])
-        jump2 = np.einsum("ij,ij->i", disp - med, disp - med)
-        ok &= ~((cnt >= 2) & (jump2 > self._jump2_max))
+        guess = self.reference_px + self._prev_disp
+        if self._ref_lk is not None:
+            pos, status = self._ref_lk.track(bmap, guess)
+        else:
+            nxt, status, _err = cv2.calcOpticalFlowPyrLK(
+                self._ref_map,
+                bmap,
+                self._ref32,
+                guess.astype(np.float32).reshape(-1, 1, 2),
+                winSize=self.win_size,
+                maxLevel=self.pyramid_levels,
+                criteria=self._criteria,
+                flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+            )
+            pos = nxt.reshape(-1, 2).astype(np.float64)
+        disp, ok = self._checks(bmap, pos, status.reshape(-1))
         source = np.where(ok, MarkerSource.TRACKED, MarkerSource.LOST).astype(np.int8)
         lost = np.flatnonzero(~ok)
         if len(lost):

@@ -1,0 +1,77 @@
+"""The compiled reference LK and the tracker's compiled checks (aerotact.perception.markers.lk)
+against OpenCV's LK and the tracker's NumPy checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aerotact.perception.markers import MarkerSource, MarkerTracker
+from aerotact.perception.markers import lk as lkmod
+from tests.perception.markers.conftest import SIGMA, nearest
+from tests.perception.markers.synthetic import press_field, render
+
+pytestmark = pytest.mark.skipif(not lkmod.AVAILABLE, reason="numba does not load")
+
+
+def _press_sequence(pos, n=10):
+    for s in np.linspace(0.0, 1.0, n):
+        disp = press_field(pos, translation_px=(9.0 * s, -6.0 * s), spread=0.04 * s)
+        yield render(pos + disp, sigma_px=SIGMA, noise_dn=2.0, seed=int(100 * s)), disp
+
+
+def test_compiled_and_opencv_lk_track_the_same_positions(truth, reference):
+    pos, _ = truth
+    fast, ocv = MarkerTracker(reference, lk="compiled"), MarkerTracker(reference, lk="opencv")
+    _, j = nearest(fast.reference_px, pos)
+    for k, (img, disp) in enumerate(_press_sequence(pos)):
+        a, b = fast.update(img), ocv.update(img)
+        assert np.all(a.source == MarkerSource.TRACKED) and np.all(b.source == MarkerSource.TRACKED), k
+        # OpenCV's fixed point against float64: a rounding apart, both near the truth
+        assert np.abs(a.displacement_px - b.displacement_px).max() < 0.01, k
+        assert np.median(np.linalg.norm(a.displacement_px - disp[j], axis=1)) < 0.1, k
+
+
+def test_compiled_lk_follows_a_known_shift_and_fails_outside_the_image(reference):
+    tr = MarkerTracker(reference)
+    lk = tr._ref_lk
+    shifted = np.roll(reference, (3, -4), axis=(0, 1))  # every marker moves by (-4, +3) px
+    got, st = lk.track(tr.blob_map(shifted), tr.reference_px + [-3.0, 2.0])  # a guess 1 px off
+    assert st.all()
+    np.testing.assert_allclose(np.median(got - tr.reference_px, axis=0), [-4.0, 3.0], atol=0.02)
+    far = tr.reference_px.copy()
+    far[0] = [-500.0, 10.0]  # starts outside the image: reported failed, the others unaffected
+    got2, st2 = lk.track(tr.blob_map(shifted), far)
+    assert st2[0] == 0 and st2[1:].all()
+    np.testing.assert_array_equal(got2[1:], lk.track(tr.blob_map(shifted), tr.reference_px)[0][1:])
+
+
+def test_compiled_checks_equal_the_numpy_checks(truth, reference):
+    """Every branch (LK failure, border, non-finite, light pixel, neighbour jump) bit for bit."""
+    pos, _ = truth
+    tr = MarkerTracker(reference)
+    rng = np.random.default_rng(4)
+    rejected = 0
+    for img, _disp in _press_sequence(pos, n=4):
+        bmap = tr.blob_map(img)
+        p0, st0 = tr._ref_lk.track(bmap, tr.reference_px)
+        for trial in range(40):
+            p = p0 + rng.normal(0.0, [0.0, 0.5, 3.0, 12.0][trial % 4], p0.shape)
+            st = st0.copy()
+            st[rng.integers(0, len(st), 2)] = 0
+            if trial % 5 == 0:
+                p[rng.integers(0, len(p))] = np.nan
+            if trial % 7 == 0:
+                p[rng.integers(0, len(p))] = [1.0, 400.0]
+            tr._prev_disp = rng.normal(0.0, 1.0, p0.shape)
+            d1, ok1 = tr._checks(bmap, p, st)
+            d2, ok2 = tr._checks_numpy(bmap, p, st)
+            np.testing.assert_array_equal(ok1, ok2)
+            np.testing.assert_array_equal(d1, d2)
+            rejected += int((~ok1).sum())
+    assert rejected > 200  # the rejecting branches ran
+
+
+def test_unknown_lk_is_refused_by_name(reference):
+    with pytest.raises(ValueError, match="lk='cuda'.*allowed"):
+        MarkerTracker(reference, lk="cuda")
