@@ -75,3 +75,22 @@ def test_compiled_checks_equal_the_numpy_checks(truth, reference):
 def test_unknown_lk_is_refused_by_name(reference):
     with pytest.raises(ValueError, match="lk='cuda'.*allowed"):
         MarkerTracker(reference, lk="cuda")
+
+
+def test_blob_map_lookup_equals_opencvs_passes(reference, truth):
+    import cv2
+
+    from aerotact.perception.markers.image import to_gray
+    from aerotact.perception.markers.track import _DARKNESS_TABLE, _darkness
+
+    tr = MarkerTracker(reference)
+    pos, _ = truth
+    img = render(pos + press_field(pos, translation_px=(3.0, 2.0), spread=0.03), sigma_px=SIGMA, noise_dn=3.0, seed=2)
+    gray = to_gray(img)
+    closed = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, tr._blackhat_k)
+    np.testing.assert_array_equal(tr.blob_map(img), _darkness(gray, closed))
+    # the table is OpenCV's passes on every pair, the impossible ones (closing below the image) too
+    g, c = np.meshgrid(np.arange(256, dtype=np.uint8), np.arange(256, dtype=np.uint8))
+    out = np.empty_like(g)
+    lkmod.darkness_map(g, c, _DARKNESS_TABLE, out)
+    np.testing.assert_array_equal(out, _darkness(g, c))

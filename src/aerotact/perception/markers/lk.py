@@ -29,7 +29,7 @@ try:  # numba is a dependency; the tracker falls back to OpenCV's LK where it ca
 except Exception:  # noqa: BLE001 - any failure to load numba  # pragma: no cover
     _nb = None
 
-__all__ = ["AVAILABLE", "ReferenceLK", "frame_range", "track_checks"]
+__all__ = ["AVAILABLE", "ReferenceLK", "darkness_map", "frame_range", "track_checks"]
 
 AVAILABLE = _nb is not None
 
@@ -275,6 +275,16 @@ def _track_checks(bmap, pos, status, ref, prev, edge, dark_floor, nbr_idx, nbr_m
             ok[i] = False
 
 
+def _darkness_map(gray, closed, table, out):  # pragma: no cover - compiled
+    """``out[i, j] = table[closed[i, j], gray[i, j]]``: the blob map's arithmetic after the
+    closing as one lookup per pixel (``MarkerTracker.blob_map`` builds ``table`` by running
+    OpenCV's passes on every (closed, gray) pair, so the result is theirs bit for bit)."""
+    h, w = gray.shape
+    for i in range(h):
+        for j in range(w):
+            out[i, j] = table[closed[i, j], gray[i, j]]
+
+
 if AVAILABLE:
     _reflect = _jit(_reflect)
     _sample_window = _jit(_sample_window)
@@ -282,9 +292,10 @@ if AVAILABLE:
     _templates = _jit(_templates)
     _track = _jit(_track)
     frame_range = _jit(_frame_range)
+    darkness_map = _jit(_darkness_map)
     track_checks = _jit(_track_checks)
 else:  # pragma: no cover
-    frame_range = track_checks = None
+    frame_range = track_checks = darkness_map = None
 
 
 def _pyramid(img: np.ndarray, levels: int) -> list[np.ndarray]:

@@ -113,6 +113,20 @@ class MarkerField:
 # --------------------------------------------------------------------------------------
 
 
+def _darkness(gray: np.ndarray, closed: np.ndarray) -> np.ndarray:
+    """The blob map from the image and its closing (both (H, W) uint8), OpenCV's passes."""
+    # darkness in 1/255: 255 * (B - I) / B
+    dark = cv2.divide(cv2.subtract(closed, gray), cv2.max(closed, 1), scale=255.0)
+    # soft threshold: (dark - 38) * 255 / 217, saturating
+    return cv2.convertScaleAbs(cv2.subtract(dark, 38), alpha=255.0 / 217.0)
+
+
+# _darkness of every (closing, image) pair: [closed, gray] -> blob map value (64 kB)
+_grid = np.arange(256, dtype=np.uint8)
+_DARKNESS_TABLE = read_only(_darkness(*np.meshgrid(_grid, _grid)))
+del _grid
+
+
 class MarkerTracker:
     """Track the central markers of a GelSight sensor relative to its no-contact reference.
 
@@ -272,10 +286,11 @@ class MarkerTracker:
         """
         gray = to_gray(frame, self.color_order)
         closed = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, self._blackhat_k)
-        # darkness in 1/255: 255 * (B - I) / B
-        dark = cv2.divide(cv2.subtract(closed, gray), cv2.max(closed, 1), scale=255.0)
-        # soft threshold: (dark - 38) * 255 / 217, saturating
-        return cv2.convertScaleAbs(cv2.subtract(dark, 38), alpha=255.0 / 217.0)
+        if _lk.AVAILABLE:  # the passes of _darkness in one lookup per pixel, bit for bit
+            out = np.empty_like(gray)
+            _lk.darkness_map(gray, closed, _DARKNESS_TABLE, out)
+            return out
+        return _darkness(gray, closed)
 
     @staticmethod
     def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
