@@ -391,3 +391,58 @@ def test_compiled_relief_imprint_equals_the_numpy_passes_bit_for_bit():
                                                         table_l.astype(np.float64), table_mean.astype(np.float64))
         np.testing.assert_array_equal(got_level.view(np.uint32), level.view(np.uint32))
         np.testing.assert_array_equal(got_imprint.view(np.uint32), imprint.view(np.uint32))
+
+
+def test_contact_centre_displacement_and_percentile_equal_numpy_bit_for_bit():
+    from aerotact.sensors.gelsight.contact import _percentile
+
+    cm = GelContactModel(GelSightConfig())
+    rng = np.random.default_rng(8)
+    for c in _random_contacts(cm.config, 60, seed=8):
+        force = float(c.normal_force_n)
+        d_m = cm.indentation_m(force)
+        a_m = float(np.sqrt(cm.config.gel_radius_mm * 1e-3 * d_m))
+        p0 = 3.0 * force / (2.0 * np.pi * a_m**2)
+        disp, _, _ = cm._displacement(c, c.centre_mm, force, a_m, p0)
+        np.testing.assert_array_equal(np.array(disp.at_centre_mm()), disp(np.array([c.centre_mm]))[0])
+    for n in (1, 2, 7, 10, 11, 1000, 20001):
+        for scale in (1.0, 1e-3):
+            x = (rng.exponential(scale, n)).astype(np.float32)
+            x[: n // 3] = x[0]  # ties
+            for q in (90.0, 0.0, 50.0, 99.9, 100.0):
+                assert _percentile(x.copy(), q) == float(np.percentile(x, q))
+
+
+def test_compiled_box_passes_equal_numpy_bit_for_bit():
+    from aerotact.sensors.gelsight import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(9)
+    # NumPy's pairwise float32 sums: runs, whole boxes, rows
+    for n in (0, 1, 7, 8, 9, 127, 128, 129, 136, 1000, 8191, 8193, 40000):
+        x = (rng.uniform(-1, 1, n) * 1e4).astype(np.float32)
+        want = np.add.reduce(x) if n else np.float32(0.0)
+        assert np.float32(0.0) + np.float32(kernels._pairwise_sum(x, 0, n)) == want
+        y = x.reshape(8, -1) if n % 8 == 0 and n else x.reshape(1, -1)
+        assert np.array_equal([kernels._pairwise_sum(row, 0, y.shape[1]) for row in y], y.sum(axis=1))
+    # the mean table (linspace, then the means of max(t[::7], L)), the relief under a disc
+    for n, span in ((1, 0.0), (6, 1e-7), (700, 0.05), (20000, 0.2)):
+        t_in = (rng.uniform(0, 1, n) * span).astype(np.float32)
+        t_max = float(t_in.max())
+        sp = float(t_max - t_in.min())
+        table_l = np.linspace(t_max - sp, t_max, 33, dtype=np.float32)
+        table_mean = np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)
+        got_l, got_m = kernels.relief_table(t_in, t_max - sp, t_max)
+        np.testing.assert_array_equal(got_l, table_l.astype(np.float64))
+        np.testing.assert_array_equal(got_m, table_mean.astype(np.float64))
+    t = rng.uniform(0, 0.1, (31, 47)).astype(np.float32)
+    r = rng.uniform(0, 2, (40, 60)).astype(np.float32)
+    inside, p_hertz = kernels.disc_box(r, 4, 35, 9, 56, np.float32(1.2), np.float32(3e4))
+    np.testing.assert_array_equal(inside, r[4:35, 9:56] < 1.2)
+    np.testing.assert_array_equal(p_hertz, kernels.hertz_pressure(r[4:35, 9:56], np.float32(1.2), np.float32(3e4)))
+    t_in, slopes, t_hi, t_lo = kernels.relief_inside(t, inside, np.float32(0.05), np.float32(0.1))
+    gy, gx = np.gradient(t, 0.05)
+    np.testing.assert_array_equal(t_in, t[inside])
+    np.testing.assert_array_equal(slopes, np.hypot(gx[inside], gy[inside]))
+    assert (t_hi, t_lo) == (t[inside].max(), t[inside].min())

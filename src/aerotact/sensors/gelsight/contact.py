@@ -205,6 +205,29 @@ class GelDisplacement:
             out += u_t[:, None] * np.stack([-rhat[:, 1], rhat[:, 0]], axis=1)
         return out * 1e3
 
+    def at_centre_mm(self) -> tuple[float, float]:
+        """Displacement (ux, uy) of the contact centre itself, mm, frame S: ``self(centre)``
+        bit for bit, in scalar arithmetic (about 1 us instead of ~100 us of NumPy calls).
+
+        At r = 0 the radial spread and the twist vanish (their terms are 0 there, added to
+        the sum as exact zeros), the damping is 1, and each Cerruti term is its centre value
+        ``pi q0 / (32 G radius) 4 (2 - nu) radius^2`` (x = y = 0, scale 1): the same IEEE
+        operations on the same doubles as :meth:`__call__`, so the same bits (up to the sign
+        of a zero)."""
+        if self.a_m <= 0.0 or not self.q0_pa > 0.0:
+            return 0.0, 0.0
+        ux = self._cerruti_centre(self.a_m, self.q0_pa)
+        if self.c_m > 0.0:
+            ux = ux - self._cerruti_centre(self.c_m, self.q0_pa * self.c_m / self.a_m)
+        ex = self.shear_dir
+        return float(ux * ex[0]) * 1e3, float(ux * ex[1]) * 1e3
+
+    def _cerruti_centre(self, radius: float, q0: float) -> float:
+        """``_cerruti``'s u_x at x = y = 0 (u_y is 0 there), with its operations in its order."""
+        nu = self.poisson_ratio
+        k = np.pi * q0 / (32.0 * self.shear_modulus_pa * radius)
+        return k * (4.0 * (2.0 - nu) * radius**2)
+
     def _cerruti(
         self, x: np.ndarray, y: np.ndarray, r: np.ndarray, radius: float, q0: float
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -380,7 +403,7 @@ class GelContactModel:
         cfg = self.config
         p = cfg.pixel_pitch_mm
         h, w = cfg.shape
-        delta_px = disp(np.array([centre_mm]))[0] / p
+        delta_px = np.array(disp.at_centre_mm()) / p  # disp(centre), bit for bit
         c_px = np.array([centre_mm[0] / p + 0.5 * (w - 1), centre_mm[1] / p + 0.5 * (h - 1)])
         cb, sb = np.cos(disp.twist_rad), np.sin(disp.twist_rad)
         rot = np.array([[cb, -sb], [sb, cb]])
@@ -416,8 +439,11 @@ class GelContactModel:
         texture imprint, contact mask -- is zero outside the contact disc r < a and is
         computed on the disc's bounding box only (plus the imprint blur's reach), with the
         same float32 arithmetic element by element: the result is the full-frame one bit for
-        bit (checked in the tests), at about half the cost.
+        bit (checked in the tests), at about half the cost. The compiled kernels do the same
+        in a few passes (:meth:`_normal_fields_compiled`).
         """
+        if kernels.AVAILABLE and self.fused:
+            return self._normal_fields_compiled(t, force, centre_mm, d_m, a_m, p0)
         cfg = self.config
         R = cfg.gel_radius_mm
         a = a_m * 1e3
@@ -425,16 +451,12 @@ class GelContactModel:
         ell = cfg.decay_length_mm
         # Hertz surface deformation: d - r^2/(2R) inside; (1/(pi R)) [(2a^2 - r^2) asin(a/r)
         # + a sqrt(r^2 - a^2)] outside, damped by exp(-((r - a)/l)^2) (thin bonded layer).
-        if kernels.AVAILABLE and self.fused:
-            r, height = self._hertz_height_fused(centre_mm, a, d, R, ell)
-            inside_full = r < a
-        else:
-            r = np.hypot(self.x_mm - centre_mm[0], self.y_mm - centre_mm[1])
-            inside_full = r < a
-            r_out = np.maximum(r, a)
-            w_out = ((2 * a * a - r_out**2) * np.arcsin(np.minimum(a / r_out, 1.0)) + a * np.sqrt(np.maximum(r_out**2 - a * a, 0.0))) / (np.pi * R)
-            w_out *= np.exp(-(((r_out - a) / ell) ** 2))
-            height = np.where(inside_full, d - r**2 / (2 * R), w_out).astype(np.float32)
+        r = np.hypot(self.x_mm - centre_mm[0], self.y_mm - centre_mm[1])
+        inside_full = r < a
+        r_out = np.maximum(r, a)
+        w_out = ((2 * a * a - r_out**2) * np.arcsin(np.minimum(a / r_out, 1.0)) + a * np.sqrt(np.maximum(r_out**2 - a * a, 0.0))) / (np.pi * R)
+        w_out *= np.exp(-(((r_out - a) / ell) ** 2))
+        height = np.where(inside_full, d - r**2 / (2 * R), w_out).astype(np.float32)
         pressure = np.zeros(cfg.shape, np.float32)
         mask_full = np.zeros(cfg.shape, bool)
         box = self._contact_box(centre_mm, a, t is not None)
@@ -443,11 +465,7 @@ class GelContactModel:
         r = r[box]
         inside = inside_full[box]
         # Hertz pressure p0 sqrt(1 - r^2/a^2) (zero outside the disc).
-        fused = kernels.AVAILABLE and self.fused
-        if fused:
-            p_hertz = kernels.hertz_pressure(r, np.float32(a), np.float32(p0))
-        else:
-            p_hertz = p0 * np.sqrt(np.clip(1.0 - (r / a) ** 2, 0.0, None))
+        p_hertz = p0 * np.sqrt(np.clip(1.0 - (r / a) ** 2, 0.0, None))
         mask = inside
 
         if t is not None and inside.any():
@@ -458,61 +476,108 @@ class GelContactModel:
             if span > 0.0:
                 # Full-contact pressure p_full = E* s / 2 (s: 90th-percentile relief slope).
                 p = cfg.pixel_pitch_mm
-                if fused and min(t32.shape) >= 2:
-                    slopes = kernels.slope_inside(t32, inside, np.float32(p), np.float32(2.0 * p))
-                else:
-                    gy, gx = np.gradient(t32, p)
-                    slopes = np.hypot(gx[inside], gy[inside])
+                gy, gx = np.gradient(t32, p)
+                slopes = np.hypot(gx[inside], gy[inside])
                 slope = float(np.percentile(slopes, 90.0))
                 p_full = 0.5 * cfg.effective_modulus_pa * max(slope, 1e-6)
                 # Keep the mean deformation the Hertz one: subtract E[max(t, L)] over the contact
                 # relief distribution (tabulated in L), so the texture only adds local relief.
                 table_l = np.linspace(t_max - span, t_max, 33, dtype=np.float32)
                 table_mean = np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)
-                if fused:
-                    # (the passes below in one, bit for bit)
-                    f = np.float32
-                    level, imprint = kernels.relief_imprint(t32, p_hertz, f(p_full), f(t_max), f(span),
-                                                            table_l.astype(np.float64), table_mean.astype(np.float64))
-                else:
-                    # Lowest relief level the gel reaches: L = t_max - (p / p_full) span.
-                    level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
-                    touched = np.maximum(t32, level)  # gel profile: the relief above L, bridged below
-                    imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
+                # Lowest relief level the gel reaches: L = t_max - (p / p_full) span.
+                level = t_max - np.clip(p_hertz / p_full, 0.0, 1.0).astype(np.float32) * span
+                touched = np.maximum(t32, level)  # gel profile: the relief above L, bridged below
+                imprint = touched - np.interp(level, table_l, table_mean).astype(np.float32)
                 sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
                 if sigma_px > 0.05:
-                    if fused:
+                    # Blurred in place in a whole-view buffer, not as a crop: OpenCV's SIMD
+                    # row/column passes round a pixel the same way only at the same image
+                    # position (a crop moves pixels between vector lanes and the scalar tail,
+                    # 1 ulp apart). Pixels outside the box stay zero; they are beyond the
+                    # kernel's reach of every pixel of the disc, whose values alone are used.
+                    buf = np.zeros(cfg.shape, np.float32)
+                    buf[box] = imprint
+                    imprint = cv2.GaussianBlur(buf, (0, 0), sigma_px)[box]
+                hb = height[box]
+                height[box] = np.where(inside, np.maximum(hb + imprint, 0.0), hb)
+                mask = inside & (t32 >= level - 1e-4)
+        mask_full[box] = mask
+        p_box = np.where(mask, p_hertz, 0.0).astype(np.float32)
+        # (the NumPy path sums the whole view, zeros included: the float32 sum of before the crop)
+        pressure[box] = p_box
+        total = float(pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
+        if total > 0.0:
+            # Load balance: the pressure carried where the gel touches sums to the force.
+            pressure *= force / total
+        return height, pressure, mask_full
+
+    def _normal_fields_compiled(
+        self,
+        t: np.ndarray | _BoxTexture | None,
+        force: float,
+        centre_mm: tuple[float, float],
+        d_m: float,
+        a_m: float,
+        p0: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_normal_fields` by the compiled kernels: the height map in one pass
+        (``kernels.hertz_height``, its own arcsin and exp: to the rounding level), then on the
+        contact box the disc and its pressure, the relief under it, its slope percentile and
+        mean table, the imprint, and the mask, pressure and imprinted height, each pass bit for
+        bit with the NumPy steps of :meth:`_normal_fields` it replaces (their casts, NumPy's
+        pairwise sums, its percentile's lerp); the imprint blurred as a crop and the pressure
+        summed over the box (both to the rounding level)."""
+        cfg = self.config
+        f = np.float32
+        a = a_m * 1e3
+        r, height = self._hertz_height_fused(centre_mm, a, d_m * 1e3, cfg.gel_radius_mm, cfg.decay_length_mm)
+        pressure = np.zeros(cfg.shape, np.float32)
+        mask_full = np.zeros(cfg.shape, bool)
+        box = self._contact_box(centre_mm, a, t is not None)
+        if box is None:
+            return height, pressure, mask_full
+        r0, c0 = box[0].start, box[1].start
+        inside, p_hertz = kernels.disc_box(r, r0, box[0].stop, c0, box[1].stop, f(a), f(p0))
+        textured = False
+        t32 = level = imprint = p_hertz  # (placeholders of the kernel's signature where untextured)
+        if t is not None:
+            t32 = t(box) if isinstance(t, _BoxTexture) else np.ascontiguousarray(t[box], dtype=np.float32)
+            p = cfg.pixel_pitch_mm
+            if min(t32.shape) >= 2:
+                t_in, slopes, t_hi, t_lo = kernels.relief_inside(t32, inside, f(p), f(2.0 * p))
+            else:
+                t_in, slopes = t32[inside], None
+                t_hi, t_lo = (t_in.max(), t_in.min()) if t_in.size else (0.0, 0.0)
+            if t_in.size:
+                t_max = float(t_hi)
+                span = float(f(t_hi) - f(t_lo))  # t_max - t_in.min(): float32 (a Python float meets a float32)
+                if span > 0.0 and slopes is None:  # (np.gradient refuses a box one pixel thin, as before)
+                    gy, gx = np.gradient(t32, p)
+                    slopes = np.hypot(gx[inside], gy[inside])
+                if span > 0.0:
+                    # Full-contact pressure p_full = E* s / 2 (s: 90th-percentile relief slope).
+                    p_full = 0.5 * cfg.effective_modulus_pa * max(_percentile(slopes, 90.0), 1e-6)
+                    # the mean table E[max(t, L)] and the imprint, as in _normal_fields
+                    table_l, table_mean = kernels.relief_table(t_in, t_max - span, t_max)
+                    level, imprint = kernels.relief_imprint(t32, p_hertz, f(p_full), f(t_max), f(span),
+                                                            table_l, table_mean)
+                    sigma_px = cfg.imprint_blur_mm / cfg.pixel_pitch_mm
+                    if sigma_px > 0.05:
                         # Blurred as a crop: only the disc's pixels are used, and the box holds
                         # the blur's reach around the disc, so the blur of a disc pixel reads the
                         # box's mirrored border (REFLECT_101) only where the box is the view's
                         # edge, as the whole-view blur does there. The same sums as that blur,
                         # rounded at other SIMD lanes (1 ulp apart).
                         imprint = cv2.GaussianBlur(imprint, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT_101)
-                    else:
-                        # Blurred in place in a whole-view buffer, not as a crop: OpenCV's SIMD
-                        # row/column passes round a pixel the same way only at the same image
-                        # position (a crop moves pixels between vector lanes and the scalar tail,
-                        # 1 ulp apart). Pixels outside the box stay zero; they are beyond the
-                        # kernel's reach of every pixel of the disc, whose values alone are used.
-                        buf = np.zeros(cfg.shape, np.float32)
-                        buf[box] = imprint
-                        imprint = cv2.GaussianBlur(buf, (0, 0), sigma_px)[box]
-                hb = height[box]
-                height[box] = np.where(inside, np.maximum(hb + imprint, 0.0), hb)
-                mask = inside & (t32 >= level - 1e-4)
+                    textured = True
+        mask, p_box, total32 = kernels.contact_fields(height, r0, c0, inside, p_hertz, t32, level, imprint, textured)
         mask_full[box] = mask
-        p_box = np.where(mask, p_hertz, 0.0).astype(np.float32)
-        # (the compiled path sums the box alone, in another order: to the rounding level; the
-        # NumPy path sums the whole view, zeros included: the float32 sum of before the crop)
-        pressure[box] = p_box
-        total = float(p_box.sum() if fused else pressure.sum()) * (cfg.pixel_pitch_mm * 1e-3) ** 2
+        # (the box alone summed, in NumPy's order: the whole view's sum to the rounding level)
+        total = float(total32) * (cfg.pixel_pitch_mm * 1e-3) ** 2
         if total > 0.0:
             # Load balance: the pressure carried where the gel touches sums to the force.
-            if fused:
-                p_box *= np.float32(force / total)
-                pressure[box] = p_box
-            else:
-                pressure *= force / total
+            p_box *= np.float32(force / total)
+        pressure[box] = p_box
         return height, pressure, mask_full
 
     def _hertz_height_fused(
@@ -620,6 +685,29 @@ class _BoxTexture:
         sr0, sr1 = _reflected_span(lo[1], hi[1], h)
         src = self._source(sr0, sr1, sc0, sc1)
         return kernels.affine_bilinear(src, sr0, sc0, h, w, False, inv, r0, r1, c0, c1)
+
+
+def _percentile(values: np.ndarray, q: float) -> float:
+    """``float(np.percentile(values, q))`` of a 1-D float32 array of finite values, bit for bit,
+    by one partition (reordering ``values`` in place) instead of NumPy's general machinery
+    (~0.15 ms of calls around the same partition).
+
+    NumPy's "linear" method: the virtual index ``(n - 1) q / 100`` in double, the two order
+    statistics around it, and the float32 lerp of ``numpy.lib._function_base_impl._lerp``
+    (``a + (b - a) t``, or ``b - (b - a) (1 - t)`` from t = 1/2, t cast to float32)."""
+    n = values.shape[0]
+    vi = (n - 1) * (q / 100.0)  # np.true_divide(q, 100) is the same double
+    if vi >= n - 1:
+        return float(values.max())
+    k = int(np.floor(vi))
+    values.partition(k)
+    a = values[k]
+    b = values[k + 1 :].min()  # the next order statistic
+    t = vi - k
+    diff = b - a
+    if t >= 0.5:
+        return float(b - diff * np.float32(1.0 - t))
+    return float(a + diff * np.float32(t))
 
 
 def _reflected_span(lo: int, hi: int, n: int) -> tuple[int, int]:

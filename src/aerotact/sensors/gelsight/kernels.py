@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_shading_gains",
-           "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
-           "noisy_uint8", "relief_imprint", "slope_inside"]
+__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_fields", "contact_shading_gains",
+           "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
+           "noisy_uint8", "relief_imprint", "relief_inside", "relief_table", "slope_inside"]
 
 try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e.g. a new Python)
     import numba as _nb
@@ -464,3 +464,201 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
 
 _interp_index = _jit(_interp_index)
 relief_imprint = _jit(_relief_imprint)
+
+
+# ---- the contact box in a few passes (bit for bit with the NumPy passes they replace) ----------
+
+
+def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
+    """NumPy's pairwise sum of a run of at most 128: below 8 in order, else eight interleaved
+    float32 accumulators combined as a tree, then the rest in order."""
+    if n < 8:
+        res = np.float32(0.0)
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    end = n - (n % 8)
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """a[lo:lo + n].sum() of a 1-D float32 array as NumPy sums it: its pairwise summation
+    (``pairwise_sum`` of numpy's loops_utils: runs of up to 128 by :func:`_pairwise_block`,
+    longer runs split at half, rounded down to a multiple of 8, the halves added left + right),
+    bit for bit (checked against ``np.add.reduce`` in the tests). The recursion walked with an
+    explicit stack: numba's cache does not load recursive functions safely."""
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    s_lo = np.empty(64, np.int64)
+    s_n = np.empty(64, np.int64)
+    s_left = np.empty(64, np.float32)  # the left half's sum, once known
+    s_state = np.empty(64, np.int64)  # 0: left half pending, 1: right half pending
+    d = 0
+    s_lo[0], s_n[0], s_state[0] = lo, n, 0
+    while True:
+        m = s_n[d]
+        if m > 128:  # descend into the left half
+            n2 = m // 2
+            n2 -= n2 % 8
+            s_lo[d + 1], s_n[d + 1], s_state[d + 1] = s_lo[d], n2, 0
+            d += 1
+            continue
+        v = _pairwise_block(a, s_lo[d], m)
+        d -= 1
+        while d >= 0:  # hand the value up: a left half starts its right half, a right half adds up
+            if s_state[d] == 0:
+                s_left[d] = v
+                s_state[d] = 1
+                n2 = s_n[d] // 2
+                n2 -= n2 % 8
+                s_lo[d + 1], s_n[d + 1], s_state[d + 1] = s_lo[d] + n2, s_n[d] - n2, 0
+                d += 1
+                break
+            v = s_left[d] + v
+            d -= 1
+        if d < 0:
+            return v
+
+
+_pairwise_block = _jit(_pairwise_block)
+_pairwise_sum = _jit(_pairwise_sum)
+
+
+def _disc_box(r, r0, r1, c0, c1, a, p0):  # pragma: no cover - compiled
+    """On the box rows r0:r1, columns c0:c1 of the radius map ``r`` (H, W): the disc r < a and
+    the Hertz pressure p0 sqrt(max(1 - (r / a)^2, 0)) (as ``hertz_pressure``), float32 ``a``
+    and ``p0`` (NumPy's casts); (bool, float32) arrays of the box's shape, contiguous."""
+    hb, wb = r1 - r0, c1 - c0
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    inside = np.empty((hb, wb), np.bool_)
+    p = np.empty((hb, wb), np.float32)
+    for i in range(hb):
+        for j in range(wb):
+            ri = r[r0 + i, c0 + j]
+            inside[i, j] = ri < a
+            q = ri / a
+            s = one - q * q
+            p[i, j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
+    return inside, p
+
+
+def _relief_inside(t, inside, p, p2):  # pragma: no cover - compiled
+    """The relief under the disc in one pass: ``t[inside]`` (row-major), ``slope_inside``'s
+    slopes, and the max and min of ``t[inside]`` (float32; 0 where nothing is inside)."""
+    hb, wb = t.shape
+    t_in = np.empty(hb * wb, np.float32)
+    slopes = np.empty(hb * wb, np.float32)
+    t_max = np.float32(-np.inf)
+    t_min = np.float32(np.inf)
+    n = 0
+    for i in range(hb):
+        for j in range(wb):
+            if not inside[i, j]:
+                continue
+            tv = t[i, j]
+            t_in[n] = tv
+            t_max = max(t_max, tv)
+            t_min = min(t_min, tv)
+            if hb == 1:
+                gy = np.float32(np.nan)  # np.gradient needs 2 points: the callers do not come here
+            elif i == 0:
+                gy = (t[1, j] - t[0, j]) / p
+            elif i == hb - 1:
+                gy = (t[hb - 1, j] - t[hb - 2, j]) / p
+            else:
+                gy = (t[i + 1, j] - t[i - 1, j]) / p2
+            if wb == 1:
+                gx = np.float32(np.nan)
+            elif j == 0:
+                gx = (t[i, 1] - t[i, 0]) / p
+            elif j == wb - 1:
+                gx = (t[i, wb - 1] - t[i, wb - 2]) / p
+            else:
+                gx = (t[i, j + 1] - t[i, j - 1]) / p2
+            dx, dy = np.float64(gx), np.float64(gy)
+            slopes[n] = np.float32(np.sqrt(dx * dx + dy * dy))
+            n += 1
+    if n == 0:
+        t_max = t_min = np.float32(0.0)
+    return t_in[:n], slopes[:n], t_max, t_min
+
+
+def _relief_table(t_in, start, stop):  # pragma: no cover - compiled
+    """The imprint's mean table of ``GelContactModel._normal_fields``, bit for bit:
+    ``table_l = np.linspace(start, stop, 33, dtype=np.float32)`` (NumPy's float64 steps, the
+    end point set to ``stop``) and ``np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)``
+    (each row's float32 pairwise sum, divided in float64 by the count as NumPy's mean does,
+    rounded to float32), without the (33, n / 7) temporary. Float64 (33,) each."""
+    num = 33
+    div = num - 1
+    delta = stop - start
+    step = delta / div
+    table = np.empty(num, np.float32)
+    for k in range(num):
+        y = (k / div) * delta if step == 0.0 else k * step
+        table[k] = np.float32(y + start)
+    table[num - 1] = np.float32(stop)
+    m = (t_in.shape[0] + 6) // 7
+    sub = np.empty(m, np.float32)
+    row = np.empty(m, np.float32)
+    for j in range(m):
+        sub[j] = t_in[7 * j]
+    mean = np.empty(num, np.float64)
+    for k in range(num):
+        lv = table[k]
+        for j in range(m):
+            v = sub[j]
+            row[j] = v if v > lv else lv  # noqa: FURB136 - as np.maximum (its second operand on a tie)
+        s = np.float32(0.0) + _pairwise_sum(row, 0, m)
+        mean[k] = np.float64(np.float32(np.float64(s) / np.float64(m)))
+    return table.astype(np.float64), mean
+
+
+def _contact_fields(height, r0, c0, inside, p_hertz, t, level, imprint, textured):  # pragma: no cover - compiled
+    """The end of ``GelContactModel._normal_fields`` on the box, bit for bit: the imprint added
+    to the height map inside the disc (``height`` (H, W), in place, clipped at 0; skipped
+    where not ``textured``), the contact mask inside & (t >= level - 1e-4) (the disc alone where
+    not ``textured``), the pressure carried there and its float32 sum as NumPy's ``sum``.
+    Returns (mask (bool), pressure (float32), sum)."""
+    hb, wb = inside.shape
+    zero = np.float32(0.0)
+    tol = np.float32(1e-4)
+    mask = np.empty((hb, wb), np.bool_)
+    pres = np.empty((hb, wb), np.float32)
+    for i in range(hb):
+        for j in range(wb):
+            ins = inside[i, j]
+            mk = ins
+            if textured:
+                if ins:
+                    v = height[r0 + i, c0 + j] + imprint[i, j]
+                    height[r0 + i, c0 + j] = v if v > zero else zero  # noqa: FURB136 - as np.maximum
+                mk = ins and t[i, j] >= level[i, j] - tol
+            mask[i, j] = mk
+            pres[i, j] = p_hertz[i, j] if mk else zero
+    total = np.float32(0.0) + _pairwise_sum(pres.reshape(-1), 0, hb * wb)
+    return mask, pres, total
+
+
+disc_box = _jit(_disc_box)
+relief_inside = _jit(_relief_inside)
+relief_table = _jit(_relief_table)
+contact_fields = _jit(_contact_fields)
