@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_fields", "contact_shading_gains",
+__all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields", "contact_shading_gains",
            "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
            "noisy_uint8", "relief_imprint", "relief_inside", "relief_table", "slope_inside"]
 
@@ -93,17 +93,29 @@ hertz_height_parts = _jit(_hertz_height_parts)
 hertz_height_combine = _jit(_hertz_height_combine)
 
 
-def _marker_coverage(cov, kern, left, top):  # pragma: no cover - compiled
-    """cov = max(cov, kernel m) on each kernel's square (top-left corner ``left[m], top[m]``),
-    clipped to the view; ``kern`` (M, k, k) float32. Max is exact in any order."""
+def _marker_coverage(cov, kern, marker_px, half, ph):  # pragma: no cover - compiled
+    """cov = max(cov, kernel of marker m) on each marker's square, clipped to the view, as
+    ``FastRenderer._marker_coverage`` places them: the centre rounded to 1/ph px (half to
+    even, as np.round), its whole pixel (floor) and phase, markers whose square misses the
+    view skipped, marker m drawn with kernel ``m % len(kern)`` at its phase (``kern``
+    (n, ph, ph, k * k) float32). Max is exact in any order: the kernels are read in place,
+    not gathered into an (M, k, k) copy first."""
     h, w = cov.shape
-    k = kern.shape[1]
-    for m in range(kern.shape[0]):
-        c0, r0 = left[m], top[m]
+    k = 2 * half + 1
+    n_kern = kern.shape[0]
+    for m in range(marker_px.shape[0]):
+        qu = np.int64(np.rint(marker_px[m, 0] * ph))
+        qv = np.int64(np.rint(marker_px[m, 1] * ph))
+        bu, bv = qu // ph, qv // ph
+        fu, fv = qu - bu * ph, qv - bv * ph
+        if not (bu > -half - 1 and bu < w + half and bv > -half - 1 and bv < h + half):
+            continue
+        c0, r0 = bu - half, bv - half
+        km = kern[m % n_kern, fv, fu]
         for i in range(max(0, -r0), min(k, h - r0)):
             y = r0 + i
             for j in range(max(0, -c0), min(k, w - c0)):
-                v = kern[m, i, j]
+                v = km[i * k + j]
                 if v > cov[y, c0 + j]:  # noqa: PLR1730
                     cov[y, c0 + j] = v
 
@@ -197,6 +209,14 @@ def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1): 
             fy = y - yf
             xi = np.int64(xf)
             yi = np.int64(yf)
+            xs = xi - c_off
+            ys = yi - r_off
+            if 0 <= xs and xs + 1 < ws and 0 <= ys and ys + 1 < hs and xi + 1 < ext_w and yi + 1 < ext_h:
+                # all four inside src and the extent (src is a part of it): no border, no clamp
+                top = (1.0 - fx) * src[ys, xs] + fx * src[ys, xs + 1]
+                bot = (1.0 - fx) * src[ys + 1, xs] + fx * src[ys + 1, xs + 1]
+                out[i, j] = np.float32((1.0 - fy) * top + fy * bot)
+                continue
             if 0 <= xi and xi + 1 < ext_w and 0 <= yi and yi + 1 < ext_h:
                 xa, xb, ya, yb = xi, xi + 1, yi, yi + 1
             else:
@@ -330,7 +350,13 @@ def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, 
     wb = c1 - c0
     gx = np.empty(wb, np.float32)
     gy = np.empty(wb, np.float32)
-    e = np.empty((3, wb), np.float32)
+    e0 = np.empty(wb, np.float32)
+    e1 = np.empty(wb, np.float32)
+    e2 = np.empty(wb, np.float32)
+    lx0, ly0, lz0 = led[0, 0], led[0, 1], led[0, 2]
+    lx1, ly1, lz1 = led[1, 0], led[1, 1], led[1, 2]
+    lx2, ly2, lz2 = led[2, 0], led[2, 1], led[2, 2]
+    s00, s01, s02 = shade0[0], shade0[1], shade0[2]
     g00, g01, g02 = gain[0, 0], gain[0, 1], gain[0, 2]
     g10, g11, g12 = gain[1, 0], gain[1, 1], gain[1, 2]
     g20, g21, g22 = gain[2, 0], gain[2, 1], gain[2, 2]
@@ -341,25 +367,67 @@ def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, 
             up, dn, dy = y, y - 1, p
         else:
             up, dn, dy = y + 1, y - 1, p2
+        # (row slices and the LEDs' constants hoisted, one buffer per LED: the same
+        # operations per pixel, in a form the compiler vectorises; about 2x faster)
+        hu = h[up, c0:c1]
+        hd = h[dn, c0:c1]
+        hr = h[y, c0:c1]
         for j in range(wb):
-            gy[j] = (h[up, c0 + j] - h[dn, c0 + j]) / dy
-        gx[0] = (h[y, c0 + 1] - h[y, c0]) / p
+            gy[j] = (hu[j] - hd[j]) / dy
+        gx[0] = (hr[1] - hr[0]) / p
         for j in range(1, wb - 1):
-            gx[j] = (h[y, c0 + j + 1] - h[y, c0 + j - 1]) / p2
-        gx[wb - 1] = (h[y, c1 - 1] - h[y, c1 - 2]) / p
+            gx[j] = (hr[j + 1] - hr[j - 1]) / p2
+        gx[wb - 1] = (hr[wb - 1] - hr[wb - 2]) / p
+        f0 = fv[0, y, c0:c1]
+        f1 = fv[1, y, c0:c1]
+        f2 = fv[2, y, c0:c1]
         for j in range(wb):
-            inv = one / np.sqrt(one + gx[j] * gx[j] + gy[j] * gy[j])
-            for k in range(3):
-                s = (led[k, 2] - led[k, 0] * gx[j] - led[k, 1] * gy[j]) * inv
-                e[k, j] = (max(s, zero) - shade0[k]) * fv[k, y, c0 + j]
+            a = gx[j]
+            b = gy[j]
+            inv = one / np.sqrt(one + a * a + b * b)
+            s = (lz0 - lx0 * a - ly0 * b) * inv
+            e0[j] = (max(s, zero) - s00) * f0[j]
+            s = (lz1 - lx1 * a - ly1 * b) * inv
+            e1[j] = (max(s, zero) - s01) * f1[j]
+            s = (lz2 - lx2 * a - ly2 * b) * inv
+            e2[j] = (max(s, zero) - s02) * f2[j]
+        bgr = bg[y, c0:c1]
+        out = img[y, c0:c1]
         for j in range(wb):
-            e0, e1, e2 = e[0, j], e[1, j], e[2, j]
-            img[y, c0 + j, 0] = bg[y, c0 + j, 0] + (g00 * e0 + g01 * e1 + g02 * e2)
-            img[y, c0 + j, 1] = bg[y, c0 + j, 1] + (g10 * e0 + g11 * e1 + g12 * e2)
-            img[y, c0 + j, 2] = bg[y, c0 + j, 2] + (g20 * e0 + g21 * e1 + g22 * e2)
+            a, b, cc = e0[j], e1[j], e2[j]
+            out[j, 0] = bgr[j, 0] + (g00 * a + g01 * b + g02 * cc)
+            out[j, 1] = bgr[j, 1] + (g10 * a + g11 * b + g12 * cc)
+            out[j, 2] = bgr[j, 2] + (g20 * a + g21 * b + g22 * cc)
 
 
 contact_shading_gains = _jit(_contact_shading_gains)
+
+
+def _active_box(h, thr):  # pragma: no cover - compiled
+    """First and last row and column of ``h`` (H, W) with h > thr (float32), as
+    (r_first, r_last, c_first, c_last); r_first = -1 where there is none."""
+    rows, cols = h.shape
+    r_first, r_last, c_first, c_last = -1, -1, cols, -1
+    for i in range(rows):
+        lo = -1
+        for j in range(cols):
+            if h[i, j] > thr:
+                lo = j
+                break
+        if lo < 0:
+            continue
+        if r_first < 0:
+            r_first = i
+        r_last = i
+        c_first = min(c_first, lo)
+        for j in range(cols - 1, max(lo, c_last) - 1, -1):  # the last one, if right of c_last
+            if h[i, j] > thr:
+                c_last = j
+                break
+    return r_first, r_last, c_first, c_last
+
+
+active_box = _jit(_active_box)
 
 
 def _apply_transmission(img, cov, opacity):  # pragma: no cover - compiled

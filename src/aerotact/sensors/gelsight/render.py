@@ -242,6 +242,11 @@ class FastRenderer:
         if len(marker_px) == 0:
             return cov
         ph = _SUBPIXEL_PHASES
+        if kernels.AVAILABLE and self.fused:
+            # the steps below in one compiled pass (the same placement, max in place)
+            kernels.marker_coverage(cov, self._kernels, np.ascontiguousarray(marker_px, np.float64),
+                                    self._kernel_half, ph)
+            return cov
         q = np.round(marker_px * ph).astype(np.int64)  # position in 1/ph px
         base = q // ph
         frac = q - base * ph  # 0..ph-1
@@ -254,9 +259,6 @@ class FastRenderer:
         k = 2 * half + 1
         n_kernels = self._kernels.shape[0]
         kern = self._kernels[idx % n_kernels, frac[idx, 1], frac[idx, 0]].reshape(-1, k, k)  # (M, k, k)
-        if kernels.AVAILABLE and self.fused:
-            kernels.marker_coverage(cov, kern, base[idx, 0] - half, base[idx, 1] - half)
-            return cov
         left = (base[idx, 0] - half).tolist()  # column of each kernel's first column
         top = (base[idx, 1] - half).tolist()
         for i, (c0, r0) in enumerate(zip(left, top)):
@@ -333,12 +335,18 @@ class FastRenderer:
     def _shading_box(self, height_mm: np.ndarray) -> tuple[int, int, int, int] | None:
         """Rows r0:r1, columns c0:c1 holding every deformation of 1 um or more (+ 2 px), or None:
         deformations below 1 um change the shading by well under 1 DN."""
+        h, w = self._shape
+        if kernels.AVAILABLE and self.fused and height_mm.flags.c_contiguous:
+            # (the same box in one compiled scan: rows scanned from each end only)
+            r_first, r_last, c_first, c_last = kernels.active_box(height_mm, np.float32(1e-3))
+            if r_first < 0:
+                return None
+            return max(r_first - 2, 0), min(r_last + 3, h), max(c_first - 2, 0), min(c_last + 3, w)
         active = height_mm > 1e-3
         rows = np.flatnonzero(active.any(axis=1))
         if rows.size == 0:
             return None
         cols = np.flatnonzero(active.any(axis=0))
-        h, w = self._shape
         return max(rows[0] - 2, 0), min(rows[-1] + 3, h), max(cols[0] - 2, 0), min(cols[-1] + 3, w)
 
     def _add_contact_shading(self, img: np.ndarray, height_mm: np.ndarray,
