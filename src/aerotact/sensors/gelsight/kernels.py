@@ -456,9 +456,11 @@ def _noisy_uint8(img, bank, start):  # pragma: no cover - compiled
     out = np.empty((h, w, c), np.uint8)
     flat = img.reshape(-1)
     o = out.reshape(-1)
+    b = bank[start : start + flat.size]  # (a slice from 0 and hoisted bounds: vectorised, ~3x faster)
+    lo, hi = np.float32(0.0), np.float32(255.0)
     for i in range(flat.size):
-        v = np.rint(abs(flat[i] + bank[start + i]))
-        o[i] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
+        v = np.rint(abs(flat[i] + b[i]))
+        o[i] = np.uint8(min(max(v, lo), hi))
     return out
 
 
@@ -503,6 +505,7 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
     level = np.empty((h, w), np.float32)
     imprint = np.empty((h, w), np.float32)
     zero, one = np.float32(0.0), np.float32(1.0)
+    x_last, y_last = xp[n - 1], np.float32(fp[n - 1])
     k = 0
     for i in range(h):
         for j in range(w):
@@ -511,6 +514,10 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
             lv = t_max - q * span
             level[i, j] = lv
             x = np.float64(lv)
+            if x == x_last:  # (no pressure, outside the disc: the search would end at n - 1)
+                tv = t[i, j]
+                imprint[i, j] = (tv if tv > lv else lv) - y_last  # noqa: FURB136 - as np.maximum
+                continue
             k = _interp_index(x, xp, k)
             if k == -1:
                 y = fp[0]
@@ -619,12 +626,13 @@ def _disc_box(r, r0, r1, c0, c1, a, p0):  # pragma: no cover - compiled
     inside = np.empty((hb, wb), np.bool_)
     p = np.empty((hb, wb), np.float32)
     for i in range(hb):
+        rr, ins, pr = r[r0 + i, c0:c1], inside[i], p[i]  # (row slices: vectorised)
         for j in range(wb):
-            ri = r[r0 + i, c0 + j]
-            inside[i, j] = ri < a
+            ri = rr[j]
+            ins[j] = ri < a
             q = ri / a
             s = one - q * q
-            p[i, j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
+            pr[j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
     return inside, p
 
 
@@ -712,16 +720,20 @@ def _contact_fields(height, r0, c0, inside, p_hertz, t, level, imprint, textured
     mask = np.empty((hb, wb), np.bool_)
     pres = np.empty((hb, wb), np.float32)
     for i in range(hb):
-        for j in range(wb):
-            ins = inside[i, j]
-            mk = ins
-            if textured:
-                if ins:
-                    v = height[r0 + i, c0 + j] + imprint[i, j]
-                    height[r0 + i, c0 + j] = v if v > zero else zero  # noqa: FURB136 - as np.maximum
-                mk = ins and t[i, j] >= level[i, j] - tol
-            mask[i, j] = mk
-            pres[i, j] = p_hertz[i, j] if mk else zero
+        ins, mk, pr, ph = inside[i], mask[i], pres[i], p_hertz[i]  # (row slices, selects: vectorised)
+        if textured:
+            hr, im, tr, lr = height[r0 + i, c0 : c0 + wb], imprint[i], t[i], level[i]
+            for j in range(wb):
+                v = hr[j] + im[j]
+                v = v if v > zero else zero  # noqa: FURB136 - as np.maximum
+                hr[j] = v if ins[j] else hr[j]
+                m = ins[j] and tr[j] >= lr[j] - tol
+                mk[j] = m
+                pr[j] = ph[j] if m else zero
+        else:
+            for j in range(wb):
+                mk[j] = ins[j]
+                pr[j] = ph[j] if ins[j] else zero
     total = np.float32(0.0) + _pairwise_sum(pres.reshape(-1), 0, hb * wb)
     return mask, pres, total
 
