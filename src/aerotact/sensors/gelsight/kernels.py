@@ -112,12 +112,13 @@ def _marker_coverage(cov, kern, marker_px, half, ph):  # pragma: no cover - comp
             continue
         c0, r0 = bu - half, bv - half
         km = kern[m % n_kern, fv, fu]
+        j0, j1 = max(0, -c0), min(k, w - c0)
         for i in range(max(0, -r0), min(k, h - r0)):
-            y = r0 + i
-            for j in range(max(0, -c0), min(k, w - c0)):
-                v = km[i * k + j]
-                if v > cov[y, c0 + j]:  # noqa: PLR1730
-                    cov[y, c0 + j] = v
+            row = cov[r0 + i, c0 + j0 : c0 + j1]  # (row slices, a select: vectorised)
+            kr = km[i * k + j0 : i * k + j1]
+            for j in range(j1 - j0):
+                v = kr[j]
+                row[j] = v if v > row[j] else row[j]
 
 
 marker_coverage = _jit(_marker_coverage)
