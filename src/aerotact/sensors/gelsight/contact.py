@@ -678,6 +678,11 @@ class _BoxTexture:
         inv = np.empty((2, 3))
         inv[:, :2] = fwd[:, :2].T
         inv[:, 2] = -inv[:, :2] @ fwd[:, 2]
+        t = self.texture
+        if isinstance(t, np.ndarray) and t.dtype == np.float32 and t.flags.c_contiguous:
+            # the whole patch read in place (no copy of a block): the block below holds every
+            # pixel the interpolation reads, so the same pixels, the same values
+            return kernels.affine_bilinear(t, 0, 0, h, w, False, inv, r0, r1, c0, c1)
         corners = np.array([[c0, r0, 1.0], [c1 - 1, r0, 1.0], [c0, r1 - 1, 1.0], [c1 - 1, r1 - 1, 1.0]]) @ inv.T
         lo = np.floor(corners.min(axis=0)).astype(int) - 1
         hi = np.ceil(corners.max(axis=0)).astype(int) + 2
