@@ -446,3 +446,39 @@ def test_compiled_box_passes_equal_numpy_bit_for_bit():
     np.testing.assert_array_equal(t_in, t[inside])
     np.testing.assert_array_equal(slopes, np.hypot(gx[inside], gy[inside]))
     assert (t_hi, t_lo) == (t[inside].max(), t[inside].min())
+    # the end of the box: imprinted height, mask, pressure and its sum, as the NumPy steps
+    height = rng.uniform(0, 0.5, (40, 60)).astype(np.float32)
+    level = rng.uniform(0, 0.1, t.shape).astype(np.float32)
+    imprint = rng.normal(0, 0.3, t.shape).astype(np.float32)
+    for textured in (True, False):
+        h = height.copy()
+        mask, p_box, total = kernels.contact_fields(h, 4, 9, inside, p_hertz, t, level, imprint, textured)
+        hb = height[4:35, 9:56]
+        want_h = np.where(inside, np.maximum(hb + imprint, 0.0), hb) if textured else hb
+        want_mask = inside & (t >= level - 1e-4) if textured else inside
+        want_p = np.where(want_mask, p_hertz, 0.0).astype(np.float32)
+        np.testing.assert_array_equal(h[4:35, 9:56], want_h)
+        np.testing.assert_array_equal(mask, want_mask)
+        np.testing.assert_array_equal(p_box, want_p)
+        assert np.float32(total) == want_p.sum()
+
+
+def test_compiled_shading_box_equals_the_numpy_box():
+    m = GelSightModel(seed=1)
+    r = m.renderer
+    h, w = m.config.shape
+    rng = np.random.default_rng(10)
+    for k in range(8):
+        height = np.zeros((h, w), np.float32)
+        if k:  # nothing; then bumps anywhere, at the edges, one pixel
+            r0, c0 = int(rng.integers(0, h)), int(rng.integers(0, w))
+            height[r0 : r0 + int(rng.integers(1, 60)), c0 : c0 + int(rng.integers(1, 80))] = 2e-3
+            height[int(rng.integers(0, h)), int(rng.integers(0, w))] = 1e-3  # not above the threshold
+            if k % 2:
+                height[rng.integers(0, h, 3), rng.integers(0, w, 3)] = 5e-3
+        r.fused = True
+        got = r._shading_box(height)
+        r.fused = False
+        want = r._shading_box(height)
+        assert (got is None and want is None) or tuple(map(int, got)) == tuple(map(int, want))
+    r.fused = True
