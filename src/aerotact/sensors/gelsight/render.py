@@ -291,13 +291,16 @@ class FastRenderer:
         return self.camera(self.optics(img, markers), rng)
 
     def optics(self, img: np.ndarray, markers: np.ndarray) -> np.ndarray:
-        """Markers and optics blur on a shaded float32 frame (modified in place); float32."""
+        """Markers and optics blur on a shaded float32 frame (modified in place where it is
+        C-contiguous, else on a contiguous copy); float32."""
         cfg = self.config
         if len(markers):
             cov = self._marker_coverage(markers)
             # Transmission 1 - opacity_c * coverage per channel: one compiled pass where numba
             # loads (the cv2 passes to the rounding level), else cv2 (~3x faster than broadcasting).
             if kernels.AVAILABLE and self.fused:
+                if not img.flags.c_contiguous:  # (the compiled pass walks the frame as one run)
+                    img = np.ascontiguousarray(img)
                 kernels.apply_transmission(img, cov, self._opacity)
             else:
                 transmission = cv2.merge([cv2.addWeighted(cov, -o, cov, 0.0, 1.0) for o in cfg.marker_opacity])
