@@ -440,7 +440,7 @@ def test_compiled_box_passes_equal_numpy_bit_for_bit():
     r = rng.uniform(0, 2, (40, 60)).astype(np.float32)
     inside, p_hertz = kernels.disc_box(r, 4, 35, 9, 56, np.float32(1.2), np.float32(3e4))
     np.testing.assert_array_equal(inside, r[4:35, 9:56] < 1.2)
-    np.testing.assert_array_equal(p_hertz, kernels.hertz_pressure(r[4:35, 9:56], np.float32(1.2), np.float32(3e4)))
+    np.testing.assert_array_equal(p_hertz, 3e4 * np.sqrt(np.clip(1.0 - (r[4:35, 9:56] / 1.2) ** 2, 0.0, None)))
     t_in, slopes, t_hi, t_lo = kernels.relief_inside(t, inside, np.float32(0.05), np.float32(0.1))
     gy, gx = np.gradient(t, 0.05)
     np.testing.assert_array_equal(t_in, t[inside])

@@ -9,8 +9,10 @@ so every pass is a fixed sequence of IEEE operations (the same seed, the same bi
 Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the reference):
 
 - bit for bit with the NumPy passes (exact operations only: +, -, *, /, sqrt, min, max, and
-  NumPy's own search for ``interp``): ``hertz_height_parts``/``hertz_height_combine``,
-  ``hertz_pressure``, ``slope_inside``, ``marker_coverage``, ``relief_imprint``, ``noisy_uint8``;
+  NumPy's own search for ``interp``, its pairwise float32 sums and its linspace steps):
+  ``hertz_height_parts``/``hertz_height_combine``, ``disc_box``, ``relief_inside``,
+  ``relief_table``, ``relief_imprint``, ``contact_fields``, ``marker_coverage``,
+  ``active_box``, ``noisy_uint8``;
 - to the rounding level (issue 18's second step; the flights' statistics over 10 seeds before
   and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
   within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
@@ -27,9 +29,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields", "contact_shading_gains",
-           "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
-           "noisy_uint8", "relief_imprint", "relief_inside", "relief_table", "slope_inside"]
+__all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields",
+           "contact_shading_gains", "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts",
+           "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
 
 try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e.g. a new Python)
     import numba as _nb
@@ -122,52 +124,6 @@ def _marker_coverage(cov, kern, marker_px, half, ph):  # pragma: no cover - comp
 
 
 marker_coverage = _jit(_marker_coverage)
-
-
-def _hertz_pressure(r, a, p0):  # pragma: no cover - compiled
-    """p0 sqrt(max(1 - (r / a)^2, 0)), float32 (h, w)."""
-    h, w = r.shape
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
-    out = np.empty((h, w), np.float32)
-    for i in range(h):
-        for j in range(w):
-            q = r[i, j] / a
-            s = one - q * q
-            out[i, j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
-    return out
-
-
-def _slope_inside(t, inside, p, p2):  # pragma: no cover - compiled
-    """|grad t| (np.gradient of the box ``t``, then np.hypot as glibc's hypotf computes it) at
-    the pixels where ``inside``, in row-major order (as ``np.hypot(gx, gy)[inside]``)."""
-    hb, wb = t.shape
-    out = np.empty(hb * wb, np.float32)
-    n = 0
-    for i in range(hb):
-        for j in range(wb):
-            if not inside[i, j]:
-                continue
-            if i == 0:
-                gy = (t[1, j] - t[0, j]) / p
-            elif i == hb - 1:
-                gy = (t[hb - 1, j] - t[hb - 2, j]) / p
-            else:
-                gy = (t[i + 1, j] - t[i - 1, j]) / p2
-            if j == 0:
-                gx = (t[i, 1] - t[i, 0]) / p
-            elif j == wb - 1:
-                gx = (t[i, wb - 1] - t[i, wb - 2]) / p
-            else:
-                gx = (t[i, j + 1] - t[i, j - 1]) / p2
-            dx, dy = np.float64(gx), np.float64(gy)
-            out[n] = np.float32(np.sqrt(dx * dx + dy * dy))
-            n += 1
-    return out[:n]
-
-
-hertz_pressure = _jit(_hertz_pressure)
-slope_inside = _jit(_slope_inside)
 
 
 # ---- rounding-level passes (not bit for bit with the NumPy/OpenCV formulation they replace) ----
@@ -618,7 +574,7 @@ _pairwise_sum = _jit(_pairwise_sum)
 
 def _disc_box(r, r0, r1, c0, c1, a, p0):  # pragma: no cover - compiled
     """On the box rows r0:r1, columns c0:c1 of the radius map ``r`` (H, W): the disc r < a and
-    the Hertz pressure p0 sqrt(max(1 - (r / a)^2, 0)) (as ``hertz_pressure``), float32 ``a``
+    the Hertz pressure p0 sqrt(max(1 - (r / a)^2, 0)), float32 ``a``
     and ``p0`` (NumPy's casts); (bool, float32) arrays of the box's shape, contiguous."""
     hb, wb = r1 - r0, c1 - c0
     one = np.float32(1.0)
@@ -637,8 +593,10 @@ def _disc_box(r, r0, r1, c0, c1, a, p0):  # pragma: no cover - compiled
 
 
 def _relief_inside(t, inside, p, p2):  # pragma: no cover - compiled
-    """The relief under the disc in one pass: ``t[inside]`` (row-major), ``slope_inside``'s
-    slopes, and the max and min of ``t[inside]`` (float32; 0 where nothing is inside)."""
+    """The relief under the disc in one pass: ``t[inside]`` (row-major), its slopes
+    ``np.hypot(gx, gy)[inside]`` (``np.gradient`` of the box ``t``, then the hypot as glibc's
+    hypotf computes it: the double sqrt of the double sum of squares), and the max and min of
+    ``t[inside]`` (float32; 0 where nothing is inside). Boxes of 2 x 2 px or more."""
     hb, wb = t.shape
     t_in = np.empty(hb * wb, np.float32)
     slopes = np.empty(hb * wb, np.float32)
