@@ -9,8 +9,10 @@ so every pass is a fixed sequence of IEEE operations (the same seed, the same bi
 Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the reference):
 
 - bit for bit with the NumPy passes (exact operations only: +, -, *, /, sqrt, min, max, and
-  NumPy's own search for ``interp``): ``hertz_height_parts``/``hertz_height_combine``,
-  ``hertz_pressure``, ``slope_inside``, ``marker_coverage``, ``relief_imprint``, ``noisy_uint8``;
+  NumPy's own search for ``interp``, its pairwise float32 sums and its linspace steps):
+  ``hertz_height_parts``/``hertz_height_combine``, ``disc_box``, ``relief_inside``,
+  ``relief_table``, ``relief_imprint``, ``contact_fields``, ``marker_coverage``,
+  ``active_box``, ``noisy_uint8``;
 - to the rounding level (issue 18's second step; the flights' statistics over 10 seeds before
   and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
   within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
@@ -27,9 +29,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "affine_bilinear", "apply_transmission", "contact_shading_gains",
-           "hertz_height", "hertz_height_combine", "hertz_height_parts", "hertz_pressure", "marker_coverage",
-           "noisy_uint8", "relief_imprint", "slope_inside"]
+__all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields",
+           "contact_shading_gains", "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts",
+           "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
 
 try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e.g. a new Python)
     import numba as _nb
@@ -93,68 +95,35 @@ hertz_height_parts = _jit(_hertz_height_parts)
 hertz_height_combine = _jit(_hertz_height_combine)
 
 
-def _marker_coverage(cov, kern, left, top):  # pragma: no cover - compiled
-    """cov = max(cov, kernel m) on each kernel's square (top-left corner ``left[m], top[m]``),
-    clipped to the view; ``kern`` (M, k, k) float32. Max is exact in any order."""
+def _marker_coverage(cov, kern, marker_px, half, ph):  # pragma: no cover - compiled
+    """cov = max(cov, kernel of marker m) on each marker's square, clipped to the view, as
+    ``FastRenderer._marker_coverage`` places them: the centre rounded to 1/ph px (half to
+    even, as np.round), its whole pixel (floor) and phase, markers whose square misses the
+    view skipped, marker m drawn with kernel ``m % len(kern)`` at its phase (``kern``
+    (n, ph, ph, k * k) float32). Max is exact in any order: the kernels are read in place,
+    not gathered into an (M, k, k) copy first."""
     h, w = cov.shape
-    k = kern.shape[1]
-    for m in range(kern.shape[0]):
-        c0, r0 = left[m], top[m]
+    k = 2 * half + 1
+    n_kern = kern.shape[0]
+    for m in range(marker_px.shape[0]):
+        qu = np.int64(np.rint(marker_px[m, 0] * ph))
+        qv = np.int64(np.rint(marker_px[m, 1] * ph))
+        bu, bv = qu // ph, qv // ph
+        fu, fv = qu - bu * ph, qv - bv * ph
+        if not (bu > -half - 1 and bu < w + half and bv > -half - 1 and bv < h + half):
+            continue
+        c0, r0 = bu - half, bv - half
+        km = kern[m % n_kern, fv, fu]
+        j0, j1 = max(0, -c0), min(k, w - c0)
         for i in range(max(0, -r0), min(k, h - r0)):
-            y = r0 + i
-            for j in range(max(0, -c0), min(k, w - c0)):
-                v = kern[m, i, j]
-                if v > cov[y, c0 + j]:  # noqa: PLR1730
-                    cov[y, c0 + j] = v
+            row = cov[r0 + i, c0 + j0 : c0 + j1]  # (row slices, a select: vectorised)
+            kr = km[i * k + j0 : i * k + j1]
+            for j in range(j1 - j0):
+                v = kr[j]
+                row[j] = v if v > row[j] else row[j]
 
 
 marker_coverage = _jit(_marker_coverage)
-
-
-def _hertz_pressure(r, a, p0):  # pragma: no cover - compiled
-    """p0 sqrt(max(1 - (r / a)^2, 0)), float32 (h, w)."""
-    h, w = r.shape
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
-    out = np.empty((h, w), np.float32)
-    for i in range(h):
-        for j in range(w):
-            q = r[i, j] / a
-            s = one - q * q
-            out[i, j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
-    return out
-
-
-def _slope_inside(t, inside, p, p2):  # pragma: no cover - compiled
-    """|grad t| (np.gradient of the box ``t``, then np.hypot as glibc's hypotf computes it) at
-    the pixels where ``inside``, in row-major order (as ``np.hypot(gx, gy)[inside]``)."""
-    hb, wb = t.shape
-    out = np.empty(hb * wb, np.float32)
-    n = 0
-    for i in range(hb):
-        for j in range(wb):
-            if not inside[i, j]:
-                continue
-            if i == 0:
-                gy = (t[1, j] - t[0, j]) / p
-            elif i == hb - 1:
-                gy = (t[hb - 1, j] - t[hb - 2, j]) / p
-            else:
-                gy = (t[i + 1, j] - t[i - 1, j]) / p2
-            if j == 0:
-                gx = (t[i, 1] - t[i, 0]) / p
-            elif j == wb - 1:
-                gx = (t[i, wb - 1] - t[i, wb - 2]) / p
-            else:
-                gx = (t[i, j + 1] - t[i, j - 1]) / p2
-            dx, dy = np.float64(gx), np.float64(gy)
-            out[n] = np.float32(np.sqrt(dx * dx + dy * dy))
-            n += 1
-    return out[:n]
-
-
-hertz_pressure = _jit(_hertz_pressure)
-slope_inside = _jit(_slope_inside)
 
 
 # ---- rounding-level passes (not bit for bit with the NumPy/OpenCV formulation they replace) ----
@@ -197,6 +166,14 @@ def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1): 
             fy = y - yf
             xi = np.int64(xf)
             yi = np.int64(yf)
+            xs = xi - c_off
+            ys = yi - r_off
+            if 0 <= xs and xs + 1 < ws and 0 <= ys and ys + 1 < hs and xi + 1 < ext_w and yi + 1 < ext_h:
+                # all four inside src and the extent (src is a part of it): no border, no clamp
+                top = (1.0 - fx) * src[ys, xs] + fx * src[ys, xs + 1]
+                bot = (1.0 - fx) * src[ys + 1, xs] + fx * src[ys + 1, xs + 1]
+                out[i, j] = np.float32((1.0 - fy) * top + fy * bot)
+                continue
             if 0 <= xi and xi + 1 < ext_w and 0 <= yi and yi + 1 < ext_h:
                 xa, xb, ya, yb = xi, xi + 1, yi, yi + 1
             else:
@@ -330,7 +307,13 @@ def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, 
     wb = c1 - c0
     gx = np.empty(wb, np.float32)
     gy = np.empty(wb, np.float32)
-    e = np.empty((3, wb), np.float32)
+    e0 = np.empty(wb, np.float32)
+    e1 = np.empty(wb, np.float32)
+    e2 = np.empty(wb, np.float32)
+    lx0, ly0, lz0 = led[0, 0], led[0, 1], led[0, 2]
+    lx1, ly1, lz1 = led[1, 0], led[1, 1], led[1, 2]
+    lx2, ly2, lz2 = led[2, 0], led[2, 1], led[2, 2]
+    s00, s01, s02 = shade0[0], shade0[1], shade0[2]
     g00, g01, g02 = gain[0, 0], gain[0, 1], gain[0, 2]
     g10, g11, g12 = gain[1, 0], gain[1, 1], gain[1, 2]
     g20, g21, g22 = gain[2, 0], gain[2, 1], gain[2, 2]
@@ -341,25 +324,67 @@ def _contact_shading_gains(h, r0, r1, c0, c1, p, p2, led, shade0, gain, fv, bg, 
             up, dn, dy = y, y - 1, p
         else:
             up, dn, dy = y + 1, y - 1, p2
+        # (row slices and the LEDs' constants hoisted, one buffer per LED: the same
+        # operations per pixel, in a form the compiler vectorises; about 2x faster)
+        hu = h[up, c0:c1]
+        hd = h[dn, c0:c1]
+        hr = h[y, c0:c1]
         for j in range(wb):
-            gy[j] = (h[up, c0 + j] - h[dn, c0 + j]) / dy
-        gx[0] = (h[y, c0 + 1] - h[y, c0]) / p
+            gy[j] = (hu[j] - hd[j]) / dy
+        gx[0] = (hr[1] - hr[0]) / p
         for j in range(1, wb - 1):
-            gx[j] = (h[y, c0 + j + 1] - h[y, c0 + j - 1]) / p2
-        gx[wb - 1] = (h[y, c1 - 1] - h[y, c1 - 2]) / p
+            gx[j] = (hr[j + 1] - hr[j - 1]) / p2
+        gx[wb - 1] = (hr[wb - 1] - hr[wb - 2]) / p
+        f0 = fv[0, y, c0:c1]
+        f1 = fv[1, y, c0:c1]
+        f2 = fv[2, y, c0:c1]
         for j in range(wb):
-            inv = one / np.sqrt(one + gx[j] * gx[j] + gy[j] * gy[j])
-            for k in range(3):
-                s = (led[k, 2] - led[k, 0] * gx[j] - led[k, 1] * gy[j]) * inv
-                e[k, j] = (max(s, zero) - shade0[k]) * fv[k, y, c0 + j]
+            a = gx[j]
+            b = gy[j]
+            inv = one / np.sqrt(one + a * a + b * b)
+            s = (lz0 - lx0 * a - ly0 * b) * inv
+            e0[j] = (max(s, zero) - s00) * f0[j]
+            s = (lz1 - lx1 * a - ly1 * b) * inv
+            e1[j] = (max(s, zero) - s01) * f1[j]
+            s = (lz2 - lx2 * a - ly2 * b) * inv
+            e2[j] = (max(s, zero) - s02) * f2[j]
+        bgr = bg[y, c0:c1]
+        out = img[y, c0:c1]
         for j in range(wb):
-            e0, e1, e2 = e[0, j], e[1, j], e[2, j]
-            img[y, c0 + j, 0] = bg[y, c0 + j, 0] + (g00 * e0 + g01 * e1 + g02 * e2)
-            img[y, c0 + j, 1] = bg[y, c0 + j, 1] + (g10 * e0 + g11 * e1 + g12 * e2)
-            img[y, c0 + j, 2] = bg[y, c0 + j, 2] + (g20 * e0 + g21 * e1 + g22 * e2)
+            a, b, cc = e0[j], e1[j], e2[j]
+            out[j, 0] = bgr[j, 0] + (g00 * a + g01 * b + g02 * cc)
+            out[j, 1] = bgr[j, 1] + (g10 * a + g11 * b + g12 * cc)
+            out[j, 2] = bgr[j, 2] + (g20 * a + g21 * b + g22 * cc)
 
 
 contact_shading_gains = _jit(_contact_shading_gains)
+
+
+def _active_box(h, thr):  # pragma: no cover - compiled
+    """First and last row and column of ``h`` (H, W) with h > thr (float32), as
+    (r_first, r_last, c_first, c_last); r_first = -1 where there is none."""
+    rows, cols = h.shape
+    r_first, r_last, c_first, c_last = -1, -1, cols, -1
+    for i in range(rows):
+        lo = -1
+        for j in range(cols):
+            if h[i, j] > thr:
+                lo = j
+                break
+        if lo < 0:
+            continue
+        if r_first < 0:
+            r_first = i
+        r_last = i
+        c_first = min(c_first, lo)
+        for j in range(cols - 1, max(lo, c_last) - 1, -1):  # the last one, if right of c_last
+            if h[i, j] > thr:
+                c_last = j
+                break
+    return r_first, r_last, c_first, c_last
+
+
+active_box = _jit(_active_box)
 
 
 def _apply_transmission(img, cov, opacity):  # pragma: no cover - compiled
@@ -367,14 +392,13 @@ def _apply_transmission(img, cov, opacity):  # pragma: no cover - compiled
     h, w = cov.shape
     o0, o1, o2 = opacity[0], opacity[1], opacity[2]
     one = np.float32(1.0)
-    for i in range(h):
-        for j in range(w):
-            cv = cov[i, j]
-            if cv == 0.0:
-                continue
-            img[i, j, 0] *= one - o0 * cv
-            img[i, j, 1] *= one - o1 * cv
-            img[i, j, 2] *= one - o2 * cv
+    flat = img.reshape(-1)
+    c = cov.reshape(-1)
+    for i in range(h * w):  # (no branch on cov = 0: the factor is exactly 1 there; ~1.2x faster)
+        cv = c[i]
+        flat[3 * i] *= one - o0 * cv
+        flat[3 * i + 1] *= one - o1 * cv
+        flat[3 * i + 2] *= one - o2 * cv
 
 
 apply_transmission = _jit(_apply_transmission)
@@ -388,9 +412,11 @@ def _noisy_uint8(img, bank, start):  # pragma: no cover - compiled
     out = np.empty((h, w, c), np.uint8)
     flat = img.reshape(-1)
     o = out.reshape(-1)
+    b = bank[start : start + flat.size]  # (a slice from 0 and hoisted bounds: vectorised, ~3x faster)
+    lo, hi = np.float32(0.0), np.float32(255.0)
     for i in range(flat.size):
-        v = np.rint(abs(flat[i] + bank[start + i]))
-        o[i] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
+        v = np.rint(abs(flat[i] + b[i]))
+        o[i] = np.uint8(min(max(v, lo), hi))
     return out
 
 
@@ -435,6 +461,7 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
     level = np.empty((h, w), np.float32)
     imprint = np.empty((h, w), np.float32)
     zero, one = np.float32(0.0), np.float32(1.0)
+    x_last, y_last = xp[n - 1], np.float32(fp[n - 1])
     k = 0
     for i in range(h):
         for j in range(w):
@@ -443,6 +470,10 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
             lv = t_max - q * span
             level[i, j] = lv
             x = np.float64(lv)
+            if x == x_last:  # (no pressure, outside the disc: the search would end at n - 1)
+                tv = t[i, j]
+                imprint[i, j] = (tv if tv > lv else lv) - y_last  # noqa: FURB136 - as np.maximum
+                continue
             k = _interp_index(x, xp, k)
             if k == -1:
                 y = fp[0]
@@ -464,3 +495,208 @@ def _relief_imprint(t, p_hertz, p_full, t_max, span, xp, fp):  # pragma: no cove
 
 _interp_index = _jit(_interp_index)
 relief_imprint = _jit(_relief_imprint)
+
+
+# ---- the contact box in a few passes (bit for bit with the NumPy passes they replace) ----------
+
+
+def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
+    """NumPy's pairwise sum of a run of at most 128: below 8 in order, else eight interleaved
+    float32 accumulators combined as a tree, then the rest in order."""
+    if n < 8:
+        res = np.float32(0.0)
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    end = n - (n % 8)
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """a[lo:lo + n].sum() of a 1-D float32 array as NumPy sums it: its pairwise summation
+    (``pairwise_sum`` of numpy's loops_utils: runs of up to 128 by :func:`_pairwise_block`,
+    longer runs split at half, rounded down to a multiple of 8, the halves added left + right),
+    bit for bit (checked against ``np.add.reduce`` in the tests). The recursion walked with an
+    explicit stack: numba's cache does not load recursive functions safely."""
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    s_lo = np.empty(64, np.int64)
+    s_n = np.empty(64, np.int64)
+    s_left = np.empty(64, np.float32)  # the left half's sum, once known
+    s_state = np.empty(64, np.int64)  # 0: left half pending, 1: right half pending
+    d = 0
+    s_lo[0], s_n[0], s_state[0] = lo, n, 0
+    while True:
+        m = s_n[d]
+        if m > 128:  # descend into the left half
+            n2 = m // 2
+            n2 -= n2 % 8
+            s_lo[d + 1], s_n[d + 1], s_state[d + 1] = s_lo[d], n2, 0
+            d += 1
+            continue
+        v = _pairwise_block(a, s_lo[d], m)
+        d -= 1
+        while d >= 0:  # hand the value up: a left half starts its right half, a right half adds up
+            if s_state[d] == 0:
+                s_left[d] = v
+                s_state[d] = 1
+                n2 = s_n[d] // 2
+                n2 -= n2 % 8
+                s_lo[d + 1], s_n[d + 1], s_state[d + 1] = s_lo[d] + n2, s_n[d] - n2, 0
+                d += 1
+                break
+            v = s_left[d] + v
+            d -= 1
+        if d < 0:
+            return v
+
+
+_pairwise_block = _jit(_pairwise_block)
+_pairwise_sum = _jit(_pairwise_sum)
+
+
+def _disc_box(r, r0, r1, c0, c1, a, p0):  # pragma: no cover - compiled
+    """On the box rows r0:r1, columns c0:c1 of the radius map ``r`` (H, W): the disc r < a and
+    the Hertz pressure p0 sqrt(max(1 - (r / a)^2, 0)), float32 ``a``
+    and ``p0`` (NumPy's casts); (bool, float32) arrays of the box's shape, contiguous."""
+    hb, wb = r1 - r0, c1 - c0
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    inside = np.empty((hb, wb), np.bool_)
+    p = np.empty((hb, wb), np.float32)
+    for i in range(hb):
+        rr, ins, pr = r[r0 + i, c0:c1], inside[i], p[i]  # (row slices: vectorised)
+        for j in range(wb):
+            ri = rr[j]
+            ins[j] = ri < a
+            q = ri / a
+            s = one - q * q
+            pr[j] = p0 * np.sqrt(s if s > zero else zero)  # noqa: FURB136 - as np.maximum / np.minimum
+    return inside, p
+
+
+def _relief_inside(t, inside, p, p2):  # pragma: no cover - compiled
+    """The relief under the disc in one pass: ``t[inside]`` (row-major), its slopes
+    ``np.hypot(gx, gy)[inside]`` (``np.gradient`` of the box ``t``, then the hypot as glibc's
+    hypotf computes it: the double sqrt of the double sum of squares), and the max and min of
+    ``t[inside]`` (float32; 0 where nothing is inside). Boxes of 2 x 2 px or more."""
+    hb, wb = t.shape
+    t_in = np.empty(hb * wb, np.float32)
+    slopes = np.empty(hb * wb, np.float32)
+    t_max = np.float32(-np.inf)
+    t_min = np.float32(np.inf)
+    n = 0
+    for i in range(hb):
+        for j in range(wb):
+            if not inside[i, j]:
+                continue
+            tv = t[i, j]
+            t_in[n] = tv
+            t_max = max(t_max, tv)
+            t_min = min(t_min, tv)
+            if hb == 1:
+                gy = np.float32(np.nan)  # np.gradient needs 2 points: the callers do not come here
+            elif i == 0:
+                gy = (t[1, j] - t[0, j]) / p
+            elif i == hb - 1:
+                gy = (t[hb - 1, j] - t[hb - 2, j]) / p
+            else:
+                gy = (t[i + 1, j] - t[i - 1, j]) / p2
+            if wb == 1:
+                gx = np.float32(np.nan)
+            elif j == 0:
+                gx = (t[i, 1] - t[i, 0]) / p
+            elif j == wb - 1:
+                gx = (t[i, wb - 1] - t[i, wb - 2]) / p
+            else:
+                gx = (t[i, j + 1] - t[i, j - 1]) / p2
+            dx, dy = np.float64(gx), np.float64(gy)
+            slopes[n] = np.float32(np.sqrt(dx * dx + dy * dy))
+            n += 1
+    if n == 0:
+        t_max = t_min = np.float32(0.0)
+    return t_in[:n], slopes[:n], t_max, t_min
+
+
+def _relief_table(t_in, start, stop):  # pragma: no cover - compiled
+    """The imprint's mean table of ``GelContactModel._normal_fields``, bit for bit:
+    ``table_l = np.linspace(start, stop, 33, dtype=np.float32)`` (NumPy's float64 steps, the
+    end point set to ``stop``) and ``np.maximum(t_in[None, ::7], table_l[:, None]).mean(axis=1)``
+    (each row's float32 pairwise sum, divided in float64 by the count as NumPy's mean does,
+    rounded to float32), without the (33, n / 7) temporary. Float64 (33,) each."""
+    num = 33
+    div = num - 1
+    delta = stop - start
+    step = delta / div
+    table = np.empty(num, np.float32)
+    for k in range(num):
+        y = (k / div) * delta if step == 0.0 else k * step
+        table[k] = np.float32(y + start)
+    table[num - 1] = np.float32(stop)
+    m = (t_in.shape[0] + 6) // 7
+    sub = np.empty(m, np.float32)
+    row = np.empty(m, np.float32)
+    for j in range(m):
+        sub[j] = t_in[7 * j]
+    mean = np.empty(num, np.float64)
+    for k in range(num):
+        lv = table[k]
+        for j in range(m):
+            v = sub[j]
+            row[j] = v if v > lv else lv  # noqa: FURB136 - as np.maximum (its second operand on a tie)
+        s = np.float32(0.0) + _pairwise_sum(row, 0, m)
+        mean[k] = np.float64(np.float32(np.float64(s) / np.float64(m)))
+    return table.astype(np.float64), mean
+
+
+def _contact_fields(height, r0, c0, inside, p_hertz, t, level, imprint, textured):  # pragma: no cover - compiled
+    """The end of ``GelContactModel._normal_fields`` on the box, bit for bit: the imprint added
+    to the height map inside the disc (``height`` (H, W), in place, clipped at 0; skipped
+    where not ``textured``), the contact mask inside & (t >= level - 1e-4) (the disc alone where
+    not ``textured``), the pressure carried there and its float32 sum as NumPy's ``sum``.
+    Returns (mask (bool), pressure (float32), sum)."""
+    hb, wb = inside.shape
+    zero = np.float32(0.0)
+    tol = np.float32(1e-4)
+    mask = np.empty((hb, wb), np.bool_)
+    pres = np.empty((hb, wb), np.float32)
+    for i in range(hb):
+        ins, mk, pr, ph = inside[i], mask[i], pres[i], p_hertz[i]  # (row slices, selects: vectorised)
+        if textured:
+            hr, im, tr, lr = height[r0 + i, c0 : c0 + wb], imprint[i], t[i], level[i]
+            for j in range(wb):
+                v = hr[j] + im[j]
+                v = v if v > zero else zero  # noqa: FURB136 - as np.maximum
+                hr[j] = v if ins[j] else hr[j]
+                m = ins[j] and tr[j] >= lr[j] - tol
+                mk[j] = m
+                pr[j] = ph[j] if m else zero
+        else:
+            for j in range(wb):
+                mk[j] = ins[j]
+                pr[j] = ph[j] if ins[j] else zero
+    total = np.float32(0.0) + _pairwise_sum(pres.reshape(-1), 0, hb * wb)
+    return mask, pres, total
+
+
+disc_box = _jit(_disc_box)
+relief_inside = _jit(_relief_inside)
+relief_table = _jit(_relief_table)
+contact_fields = _jit(_contact_fields)
