@@ -88,6 +88,18 @@ def test_ft_sensor_reads_rod_weight_at_hover():
     assert ft.torque[0] == pytest.approx(-arm * G, rel=1e-6)
 
 
+def test_base_wrench_views_read_what_base_wrench_copies():
+    w = World(spawn_pos=(0.0, 0.0, 1.0))
+    for _ in range(3):
+        w.set_thrusts(np.full(6, 3.0))
+        w.step()
+        t, f, tq = w.base_wrench_views()
+        ft = w.base_wrench()
+        assert t == ft.t
+        np.testing.assert_array_equal(f, ft.force)
+        np.testing.assert_array_equal(tq, ft.torque)
+
+
 def test_tip_contact_against_wall():
     w = World()
     vm = w.vehicle

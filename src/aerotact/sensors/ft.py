@@ -95,6 +95,8 @@ class FtSensor:
         # sample order, as the per-sample += did: np.cumsum accumulates sequentially).
         self._white = np.empty((0, 6))
         self._bias_seq = np.empty((0, 6))
+        self._white_l: list[list[float]] = []  # the block as Python floats
+        self._bias_l: list[list[float]] = []
         self._k = 0
         # The rotor-speed factors of the vibration, kept while the speeds stay the same (the
         # motors change them once per command period, the sensor samples every physics tick).
@@ -104,25 +106,37 @@ class FtSensor:
 
     def read(self, truth: BaseWrench, rotor_speed_rad_s: np.ndarray) -> BaseWrench:
         """One sample from the true base wrench and the present rotor speeds."""
-        c = self.config
+        return self.sample(truth.t, truth.force, truth.torque, rotor_speed_rad_s)
+
+    def sample(self, t: float, force: np.ndarray, torque: np.ndarray, rotor_speed_rad_s: np.ndarray) -> BaseWrench:
+        """:meth:`read` from the true force [N] and torque [N m] (3,) at time ``t`` [s] (F/T
+        frame), which are only read: they may be views of the physics' buffers."""
         w = np.asarray(rotor_speed_rad_s, dtype=float)
         key = w.tolist()
         if key != self._w_key:
             self._w_key = key
             self._w_dt = w * self.dt
-            self._amp_w = c.vibration_m_s2 * (w / self.w_hover) ** 2
+            self._amp_w = self.config.vibration_m_s2 * (w / self.w_hover) ** 2
         self._phase = (self._phase + self._w_dt) % (2 * math.pi)
         amp = self._amp_w * np.sin(self._phase)
-        f_vib = self.m_rod * (amp @ self._dirs)
+        v0, v1, v2 = (amp @ self._dirs).tolist()
         k = self._k
         if k == len(self._white):
             noise = self._rng.normal(size=(self._BLOCK, 12))
             self._white = self._white_std * noise[:, :6]
             # bias random walk: b += sigma_walk sqrt(dt) n, sample after sample
             self._bias_seq = np.cumsum(np.vstack([self.bias, self._walk_std * noise[:, 6:12]]), axis=0)[1:]
+            self._white_l = self._white.tolist()
+            self._bias_l = self._bias_seq.tolist()
             k = 0
         self._k = k + 1
-        white, self.bias = self._white[k], self._bias_seq[k]
-        force = truth.force + f_vib + white[:3] + self.bias[:3]
-        torque = truth.torque + white[3:] + self.bias[3:]
-        return BaseWrench(truth.t, force, torque)
+        self.bias = self._bias_seq[k]
+        # truth + m_rod a_vib + white + bias, axis by axis in Python floats: the same additions
+        # in the same order as the (3,) array expressions, without their per-call cost at 1 kHz
+        n0, n1, n2, n3, n4, n5 = self._white_l[k]
+        b0, b1, b2, b3, b4, b5 = self._bias_l[k]
+        f0, f1, f2 = force.tolist()
+        q0, q1, q2 = torque.tolist()
+        m = self.m_rod
+        return BaseWrench(t, np.array([f0 + m * v0 + n0 + b0, f1 + m * v1 + n1 + b1, f2 + m * v2 + n2 + b2]),
+                          np.array([q0 + n3 + b3, q1 + n4 + b4, q2 + n5 + b5]))

@@ -227,7 +227,7 @@ class SimPlant:
                 self._truths[frame.index] = truth
                 out.append(frame)
         if self.ft is not None:
-            out.append(self.ft.read(w.base_wrench(), self.motors.omega))
+            out.append(self.ft.sample(*w.base_wrench_views(), self.motors.omega))
         if self.mocap.pending(t):
             out.extend(self.mocap.available(t))
         if k % self.command_divisor == 0:

@@ -185,6 +185,14 @@ class World:
         f, t = self._ft_force_adr, self._ft_torque_adr
         return BaseWrench(float(self.data.time), s[f : f + 3].copy(), s[t : t + 3].copy())
 
+    def base_wrench_views(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """:meth:`base_wrench` as (time [s], force (3,), torque (3,)) views of MuJoCo's sensor
+        buffer, not copied: valid until the next step, for a reader that only reads them (the
+        F/T sensor, every physics tick)."""
+        s = self.data.sensordata
+        f, t = self._ft_force_adr, self._ft_torque_adr
+        return float(self.data.time), s[f : f + 3], s[t : t + 3]
+
     def tip_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Pad apex position in W [m] and ``R_W_E``."""
         d = self.data
