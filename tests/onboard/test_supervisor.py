@@ -54,6 +54,19 @@ def test_ft_nan_stuck_and_saturated_are_named():
     assert "stuck" in s.events[0].what and s.events[0].response == "degrade to tactile"
 
 
+def test_ft_samples_given_as_floats_find_what_the_arrays_find():
+    rng = np.random.default_rng(4)
+    readings = [rng.normal(0, 1, 3) for _ in range(20)] + [np.array([0.5, k * 0.1, 3.0]) for k in range(12)]
+    readings[7] = np.array([0.1, np.inf, 2.0])
+    for start in (0, 8):
+        a, b = _sup(), _sup()
+        for r in readings[start:]:
+            a.ft_sample(r)
+            b.ft_sample(r, r.tolist())
+            assert (a._ft_bad, a._ft_same) == (b._ft_bad, b._ft_same)
+        assert a._ft_bad  # NaN from the start, stuck from sample 8 on
+
+
 def test_frozen_and_untrackable_tactile_frames():
     s = _sup("tactile")
     img = np.zeros((240, 320, 3), np.uint8)

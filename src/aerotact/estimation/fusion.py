@@ -325,6 +325,15 @@ class ContactForceFilter:
         """Estimated tactile offset of the present contact, E [N] (zeros without that state)."""
         return self.kf.x[self._i_tac].copy() if self._i_tac is not None else np.zeros(3)
 
+    def bias_pushes(self, n_E: np.ndarray) -> tuple[float, float]:
+        """The F/T bias and the tactile offset as pushes along the unit normal ``n_E`` (E):
+        ``-b . n`` [N] each (0 without the state); the numbers ``-float(bias_ft @ n_E)`` and
+        ``-float(bias_tac @ n_E)`` give, without their copies."""
+        x = self.kf.x
+        b_ft = -float(x[self._i_ft] @ n_E) if self._i_ft is not None else -float(np.zeros(3) @ n_E)
+        b_tac = -float(x[self._i_tac] @ n_E) if self._i_tac is not None else -float(np.zeros(3) @ n_E)
+        return b_ft, b_tac
+
     @property
     def force_std(self) -> np.ndarray:
         return np.sqrt(np.diag(self.kf.P)[:3])

@@ -66,6 +66,13 @@ _NAN3 = np.full(3, np.nan)
 _ZERO6 = np.zeros(6)
 
 
+def _finite3(x: np.ndarray) -> bool:
+    """``np.all(np.isfinite(x))`` for a 3-vector, in Python floats (NumPy's two calls cost
+    some microseconds on three numbers, several times a tick)."""
+    a, b, c = x.tolist()
+    return math.isfinite(a) and math.isfinite(b) and math.isfinite(c)
+
+
 class StaleMessageError(ValueError):
     """A message is not newer than the last one of its stream."""
 
@@ -161,7 +168,7 @@ class OnboardStack:
         self._mocap: MocapSample | None = None
         self._autopilot: StateEstimate | None = None
         self._frames: list[TactileFrame] = []
-        self._ft_sum = np.zeros(3)
+        self._ft_sum = [0.0, 0.0, 0.0]  # this period's F/T forces summed, Python floats [N]
         self._ft_n = 0
         self._last = {"imu": -math.inf, "mocap": -math.inf, "autopilot": -math.inf, "ft": -math.inf,
                       "tactile": -math.inf}
@@ -190,8 +197,12 @@ class OnboardStack:
         if isinstance(msg, BaseWrench):
             self._check("ft", msg.t)
             if self.ft is not None:
-                self.supervisor.ft_sample(msg.force)
-                self._ft_sum += msg.force
+                f = msg.force
+                v = f.tolist() if isinstance(f, np.ndarray) else [float(x) for x in f]
+                self.supervisor.ft_sample(f, v)
+                # the period's sum in Python floats (the same additions as a (3,) array's +=)
+                s = self._ft_sum
+                self._ft_sum = [s[0] + v[0], s[1] + v[1], s[2] + v[2]]
                 self._ft_n += 1
         elif isinstance(msg, ImuSample):
             self._check("imu", msg.t)
@@ -241,19 +252,24 @@ class OnboardStack:
         push_used = 0.0
         if self.plan is not None:
             frames = self._contact_force(t, imu)
+            # the fused estimate and each source's push, once a tick (the supervisor, the
+            # controller and the telemetry read the same numbers)
+            F_fused = self.fusion.estimate()
+            pushes = {"ft": -float(self.F_ft_E @ n_E), "tactile": -float(self.F_tac_E @ n_E),
+                      "fused": -float(F_fused @ n_E)}
             # the supervisor checks every stream and may degrade the force source
-            sup = self._supervise(t, imu, n_E)
-            F_used = {"ft": self.F_ft_E, "tactile": self.F_tac_E, "fused": self.fusion.estimate()}[sup.source]
-            in_contact = sup.contact_state(t, self.tactile.in_contact, -float(self.F_ft_E @ n_E),
-                                           self.mission.force_control)
+            sup = self._supervise(t, imu, n_E, pushes)
+            source = sup.source
+            F_used = self.F_ft_E if source == "ft" else self.F_tac_E if source == "tactile" else F_fused
+            in_contact = sup.contact_state(t, self.tactile.in_contact, pushes["ft"], self.mission.force_control)
             # push along the wall normal = - F_c . n (F_c acts on the pad, out of the wall); no
             # measurement yet outside force control reads as no push, inside it is a fault
-            push_used = -float(F_used @ n_E) if np.all(np.isfinite(F_used)) else (
-                0.0 if not self.mission.force_control else math.nan)
+            push_used = pushes[source] if _finite3(F_used) else (0.0 if not self.mission.force_control else math.nan)
             if sup.abort_reason and not self.mission.abort_reason:
                 self.mission.abort(t, sup.abort_reason)
         else:
-            self._supervise(t, imu, n_E)
+            F_fused = pushes = None
+            self._supervise(t, imu, n_E, None)
         # mission
         sp = self.mission.update(t, xs, in_contact, push_used)
         # the switch lambda: force control while the mission asks for it and the contact holds;
@@ -271,12 +287,14 @@ class OnboardStack:
         res = self.control.update(xs, sp, push_used if math.isfinite(push_used) else 0.0)
         self._applied_force_B = res.wrench[:3]
         self._stepped = True
-        self.telemetry = self._telemetry(t, xs, sp, n_E, push_used, res, frames)
+        self.telemetry = self._telemetry(t, xs, sp, n_E, push_used, res, frames, F_fused, pushes)
         return self._command(t, sp, res)
 
-    def _supervise(self, t: float, imu: ImuSample | None, n_E: np.ndarray | None) -> Supervisor:
+    def _supervise(self, t: float, imu: ImuSample | None, n_E: np.ndarray | None,
+                   pushes: dict[str, float] | None) -> Supervisor:
         """Hand this tick's evidence to the supervisor: stream ages, the mocap innovation, the
-        force balance of the vehicle, each source's push."""
+        force balance of the vehicle, each source's push (``pushes``, [N]; None without a
+        contact mission)."""
         sup = self.supervisor
         t0 = self._t0
         unused = "mocap" if self.config.state_source == "autopilot" else "autopilot"
@@ -285,13 +303,10 @@ class OnboardStack:
         if self.plan is None:
             sup.check(t, ages, innovation, None, self._applied_force_B, _ZERO6[:3], {}, False, False)
             return sup
-        F_fused = self.fusion.estimate()
-        pushes = {"ft": -float(self.F_ft_E @ n_E), "tactile": -float(self.F_tac_E @ n_E),
-                  "fused": -float(F_fused @ n_E)}
         # the measured contact force on the pad: the F/T's (whatever steers the push: it is the
         # more accurate), the tactile estimate when the F/T is not trusted
-        F_c = self.F_tac_E if "ft" in sup.unhealthy or not np.all(np.isfinite(self.F_ft_E)) else self.F_ft_E
-        F_c_B = self.R_B_E @ F_c if np.all(np.isfinite(F_c)) else _ZERO6[:3]
+        F_c = self.F_tac_E if "ft" in sup.unhealthy or not _finite3(self.F_ft_E) else self.F_ft_E
+        F_c_B = self.R_B_E @ F_c if _finite3(F_c) else _ZERO6[:3]
         phase = self.mission.phase
         airborne = phase in (Phase.APPROACH, Phase.FORCE, Phase.TRANSIT)
         sup.check(t, ages, innovation, None if imu is None else imu.accel, self._applied_force_B, F_c_B, pushes,
@@ -319,12 +334,14 @@ class OnboardStack:
         """F/T compensation, the tactile frames that arrived, tare and fusion; sets ``F_ft_E`` and
         ``F_tac_E``."""
         # F/T: the mean of this period's samples, compensated for the rod's weight and inertia
-        if self._ft_n and imu is not None:
-            F_ft_raw = self.ft.contact_force(BaseWrench(t, self._ft_sum / self._ft_n, _ZERO6[:3]), imu)
+        n = self._ft_n
+        if n and imu is not None:
+            s0, s1, s2 = self._ft_sum
+            F_ft_raw = self.ft.contact_force(BaseWrench(t, np.array([s0 / n, s1 / n, s2 / n]), _ZERO6[:3]), imu)
         else:
             self.missing["ft"] += 1
             F_ft_raw = _NAN3
-        self._ft_sum = np.zeros(3)
+        self._ft_sum = [0.0, 0.0, 0.0]
         self._ft_n = 0
         # tactile frames: track -> estimate -> contact -> fuse at capture time
         results = []
@@ -359,13 +376,13 @@ class OnboardStack:
             return WrenchCommand(t, self.control.tau_prime.copy())
         return AttitudeThrustCommand(t, sp.R.copy(), sp.omega.copy(), self.control.tau_prime[:3].copy())
 
-    def _telemetry(self, t, xs, sp, n_E, push_used, res, frames) -> Telemetry:
+    def _telemetry(self, t, xs, sp, n_E, push_used, res, frames, F_fused, pushes) -> Telemetry:
         m, ctl = self.mission, self.control
         if self.fusion is not None:
-            F_fused = self.fusion.estimate()
-            # pushes along the normal; a source with nothing yet (NaN) reads NaN
-            push_ft, push_tac, push_fused = -float(self.F_ft_E @ n_E), -float(self.F_tac_E @ n_E), -float(F_fused @ n_E)
-            bias_ft, bias_tac = -float(self.fusion.bias_ft @ n_E), -float(self.fusion.bias_tac @ n_E)
+            # pushes along the normal (this tick's, see step); a source with nothing yet (NaN)
+            # reads NaN
+            push_ft, push_tac, push_fused = pushes["ft"], pushes["tactile"], pushes["fused"]
+            bias_ft, bias_tac = self.fusion.bias_pushes(n_E)
             in_contact, touching = self.tactile.in_contact, self.tactile.touching
         else:
             F_fused, push_ft, push_tac, push_fused, bias_ft, bias_tac = _NAN3, math.nan, math.nan, math.nan, 0.0, 0.0

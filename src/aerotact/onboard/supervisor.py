@@ -150,7 +150,8 @@ class Supervisor:
         self.abort_reason = ""
         self.unhealthy: dict[str, str] = {}
         c = config
-        self._ft_last: np.ndarray | None = None
+        self._ft_last: list[float] | None = None  # the last F/T force, Python floats
+        self._ft_range, self._ft_stuck = c.ft_range_n, c.ft_stuck_samples
         self._ft_same = 0
         self._ft_bad = ""
         self._img_last: np.ndarray | None = None
@@ -177,27 +178,28 @@ class Supervisor:
 
     # ------------------------------------------------------------------ per message
 
-    def ft_sample(self, force: np.ndarray) -> None:
-        """An F/T sample as it arrives: finite, in range, not stuck."""
+    def ft_sample(self, force: np.ndarray, values: list[float] | None = None) -> None:
+        """An F/T sample as it arrives: finite, in range, not stuck. ``values``: the same force
+        as three Python floats, where the caller has them already."""
         if self._ft_bad:
             return
-        c = self.config
         # (Python floats: at 1200 Hz NumPy's per-call cost on 3 numbers was most of this check)
-        f0, f1, f2 = force.tolist() if isinstance(force, np.ndarray) else map(float, force)
+        if values is None:
+            values = force.tolist() if isinstance(force, np.ndarray) else [float(x) for x in force]
+        f0, f1, f2 = values
         if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
             self._ft_bad = "F/T reads NaN"
-        elif max(abs(f0), abs(f1), abs(f2)) >= c.ft_range_n:
-            self._ft_bad = f"F/T saturated ({np.round(force, 2).tolist()} N, range {c.ft_range_n} N)"
-        elif (last := self._ft_last) is not None and (force[0] == last[0] or force[1] == last[1]
-                                                      or force[2] == last[2]):
+        elif max(abs(f0), abs(f1), abs(f2)) >= self._ft_range:
+            self._ft_bad = f"F/T saturated ({np.round(force, 2).tolist()} N, range {self.config.ft_range_n} N)"
+        elif (last := self._ft_last) is not None and (f0 == last[0] or f1 == last[1] or f2 == last[2]):
             # one axis repeating its reading exactly: stuck, or clipped at a range
             self._ft_same += 1
-            if self._ft_same + 1 >= c.ft_stuck_samples:
+            if self._ft_same + 1 >= self._ft_stuck:
                 self._ft_bad = (f"F/T stuck: an axis reads the same {self._ft_same + 1} times in a row "
                                 f"({np.round(force, 3).tolist()} N)")
         else:
             self._ft_same = 0
-        self._ft_last = force
+        self._ft_last = values
 
     def tactile_frame(self, image: np.ndarray, valid: bool) -> None:
         """A tactile frame as the pipeline processes it: not frozen, trackable."""
