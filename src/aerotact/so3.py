@@ -16,6 +16,7 @@ __all__ = [
     "rpy_to_R",
     "R_to_rpy",
     "expm_so3",
+    "expm_so3_xyz",
     "rotation_angle",
     "euler_rates_to_body",
 ]
@@ -44,7 +45,9 @@ def vee(S: np.ndarray) -> np.ndarray:
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
+    # Python floats for a float64 array: the same products as NumPy scalars, at a fraction of
+    # their cost (the physics' attitude is converted several times a tick)
+    w, x, y, z = q.tolist() if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) else q
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -98,7 +101,15 @@ def R_to_rpy(R: np.ndarray) -> np.ndarray:
 
 def expm_so3(w: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp([w]_x)`` (Rodrigues) of a rotation vector [rad]."""
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    if type(w) is np.ndarray and w.dtype == np.float64 and w.shape == (3,):
+        x, y, z = w.tolist()  # the same floats as float(w[i]), in one call
+    else:
+        x, y, z = float(w[0]), float(w[1]), float(w[2])
+    return expm_so3_xyz(x, y, z)
+
+
+def expm_so3_xyz(x: float, y: float, z: float) -> np.ndarray:
+    """:func:`expm_so3` of the rotation vector ``(x, y, z)`` [rad] given as Python floats."""
     th2 = x * x + y * y + z * z
     if th2 < 1e-18:
         a, b = 1.0, 0.5

@@ -79,3 +79,69 @@ def test_attitude_correction_pulls_towards_mocap():
         est.predict(ImuSample(0.004 * (k + 1), np.zeros(3), np.array([0, 0, G])))
         est.correct(MocapSample(0.004 * k, 0.004 * (k + 1), np.zeros(3), np.eye(3)))
     assert rotation_angle(est.R, np.eye(3)) < 0.05 * 0.8**39 * 1.01
+
+
+def test_scalar_filter_equals_its_array_formulation_bit_for_bit():
+    """predict and correct work in Python floats; the array expressions they stand for give
+    the same bits (issue 18)."""
+    from aerotact.so3 import vee
+    from aerotact.types import MocapSample
+
+    rng = np.random.default_rng(5)
+    dt, r, k_att = 1 / 300, max(2e-4, 1e-5) ** 2, 0.2
+    tr = VehicleState(0.0, rng.normal(0, 1, 3), rpy_to_R(0.1, -0.2, 0.3), rng.normal(0, 1, 3), np.zeros(3))
+    est = StateEstimator(EstimatorConfig(attitude_gain=k_att), dt, 2e-4, G, tr)
+    p, v, R, P = tr.p.copy(), tr.v.copy(), tr.R.copy(), np.array([[1e-4, 0.0], [0.0, 1e-2]])
+    Q, g = est._Q, np.array([0.0, 0.0, -G])
+    hist = []
+    for k in range(1, 400):
+        t = k * dt
+        imu = ImuSample(t, rng.normal(0, 0.3, 3), rng.normal(0, 1, 3) + [0, 0, G])
+        est.predict(imu)
+        a_W = R @ imu.accel + g
+        p = p + v * dt + 0.5 * dt * dt * a_W
+        v = v + a_W * dt
+        R = R @ expm_so3(imu.gyro * dt)
+        (a, b), (_, d) = P
+        p00 = a + 2 * dt * b + dt * dt * d + Q[0, 0]
+        p01 = b + dt * d + Q[0, 1]
+        P = np.array([[p00, p01], [p01, d + Q[1, 1]]])
+        hist.append((t, p, v, R))
+        for _ in range(1 + (k % 5 == 0)):  # now and then two fixes without a prediction between
+            if k % 3:
+                z = MocapSample(t - 0.004, t, p + rng.normal(0, 1e-3, 3), R @ expm_so3(rng.normal(0, 0.01, 3)))
+                est.correct(z)
+                tk, pk, vk, Rk = next(h for h in reversed(hist) if h[0] <= z.t_capture + 1e-9) if any(
+                    h[0] <= z.t_capture + 1e-9 for h in hist) else hist[0]
+                p_then = pk + vk * (z.t_capture - tk)
+                S = P[0, 0] + r
+                K = P[:, 0] / S
+                y = z.p - p_then
+                assert est.innovation_m == float(np.sqrt(y @ y))
+                p = p + K[0] * y
+                v = v + K[1] * y
+                P = P - np.outer(K, P[0])
+                err = Rk.T @ z.R
+                R = R @ expm_so3(k_att * (0.5 * vee(err - err.T)))
+                if est._n_corr % 1000 == 0:
+                    U, _, Vt = np.linalg.svd(R)
+                    R = U @ Vt
+        for got, want in ((est.p, p), (est.v, v), (est.R, R), (est.P, P)):
+            assert got.tobytes() == want.tobytes()
+
+
+def test_float_rotation_helpers_equal_their_numpy_scalar_forms():
+    from aerotact.so3 import expm_so3_xyz, quat_to_R
+
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        w, x, y, z = q  # NumPy scalars, as before
+        want = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        assert quat_to_R(q).tobytes() == want.tobytes()
+        assert quat_to_R(list(q)).tobytes() == want.tobytes()
+        r = rng.normal(0, 0.5, 3)
+        assert expm_so3(r).tobytes() == expm_so3_xyz(*map(float, r)).tobytes() == expm_so3(list(r)).tobytes()

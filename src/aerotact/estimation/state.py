@@ -15,12 +15,13 @@ over the latency with the gyro) by a complementary gain. Angular velocity is the
 from __future__ import annotations
 
 import collections
+import math
 
 import numpy as np
 from pydantic import Field
 
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3, vee
+from aerotact.so3 import expm_so3, expm_so3_xyz
 from aerotact.types import ImuSample, MocapSample, VehicleState
 
 __all__ = ["EstimatorConfig", "StateEstimator"]
@@ -75,49 +76,74 @@ class StateEstimator:
         self.R = initial.R.copy()
         self.omega = initial.omega.copy()
         self.t = initial.t
-        # Shared 2x2 covariance of [p, v] per axis.
-        self.P = np.array([[1e-4, 0.0], [0.0, 1e-2]])
+        # Shared 2x2 covariance of [p, v] per axis, kept as Python floats (p00, p01, p10, p11):
+        # a few scalar operations per tick, which NumPy scalars or 2x2 arrays made several
+        # times dearer (``P`` gives it as an array).
+        self._Pf = (1e-4, 0.0, 0.0, 1e-2)
         dt2 = dt * dt
         self._F = np.array([[1.0, dt], [0.0, 1.0]])
         self._Q = self._q * np.array([[dt2 * dt2 / 4, dt2 * dt / 2], [dt2 * dt / 2, dt2]])
+        self._Qf = (float(self._Q[0, 0]), float(self._Q[0, 1]), float(self._Q[1, 1]))
         self._n_corr = 0
         self.innovation_m = 0.0
         self._hist: collections.deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = (
             collections.deque(maxlen=64)
         )
 
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance of ``[p, v]`` per axis (2, 2) [m^2, m^2/s, m^2/s^2] (a new array)."""
+        p00, p01, p10, p11 = self._Pf
+        return np.array([[p00, p01], [p10, p11]])
+
+    @P.setter
+    def P(self, P) -> None:
+        (p00, p01), (p10, p11) = np.asarray(P, dtype=float).tolist()
+        self._Pf = (p00, p01, p10, p11)
+
     def predict(self, imu: ImuSample) -> None:
         """Propagate one controller period with the IMU reading taken now."""
         dt = self.dt
-        a_W = self.R @ imu.accel + self._g
-        self.p = self.p + self.v * dt + 0.5 * dt * dt * a_W
-        self.v = self.v + a_W * dt
+        # (elementwise work on 3-vectors in Python floats: the same operations in the same
+        # order as the array expressions in the comments, without NumPy's per-call cost)
+        # a_W = R f + g;  p += v dt + dt^2 / 2 a_W;  v += a_W dt
+        a0, a1, a2 = (self.R @ imu.accel + self._g).tolist()
+        p0, p1, p2 = self.p.tolist()
+        v0, v1, v2 = self.v.tolist()
+        c = 0.5 * dt * dt
+        self.p = np.array([p0 + v0 * dt + c * a0, p1 + v1 * dt + c * a1, p2 + v2 * dt + c * a2])
+        self.v = np.array([v0 + a0 * dt, v1 + a1 * dt, v2 + a2 * dt])
         self.R = self.R @ expm_so3(imu.gyro * dt)
         self.omega = imu.gyro
         self.t = imu.t
         # P = F P F^T + Q with F = [[1, dt], [0, 1]], written out (2x2, per tick)
-        (a, b), (_, d) = self.P
-        Q = self._Q
-        p00 = a + 2 * dt * b + dt * dt * d + Q[0, 0]
-        p01 = b + dt * d + Q[0, 1]
-        self.P = np.array([[p00, p01], [p01, d + Q[1, 1]]])
+        a, b, _, d = self._Pf
+        q00, q01, q11 = self._Qf
+        p00 = a + 2 * dt * b + dt * dt * d + q00
+        p01 = b + dt * d + q01
+        self._Pf = (p00, p01, p01, d + q11)
         self._hist.append((imu.t, self.p, self.v, self.R))
 
     def correct(self, z: MocapSample) -> None:
         """Fuse a (late) mocap pose."""
         p_then, R_then = self._state_at(z.t_capture)
-        P = self.P
-        S = P[0, 0] + self._r
-        K = P[:, 0] / S
+        p00, p01, p10, p11 = self._Pf
+        # S = P00 + r,  K = P[:, 0] / S,  P -= K P[0]^T  (in Python floats, see predict)
+        S = p00 + self._r
+        k0, k1 = p00 / S, p10 / S
         y = z.p - p_then
-        self.innovation_m = float(np.sqrt(y @ y))  # for the supervisor: a jump is a biased fix
-        self.p = self.p + K[0] * y
-        self.v = self.v + K[1] * y
-        self.P = P - np.outer(K, P[0])
-        # Attitude: the correction seen at capture time applies unchanged now (body frame).
-        err = R_then.T @ z.R
-        phi = 0.5 * vee(err - err.T)
-        self.R = self.R @ expm_so3(self._k_att * phi)
+        self.innovation_m = math.sqrt(float(y @ y))  # for the supervisor: a jump is a biased fix
+        y0, y1, y2 = y.tolist()
+        p0, p1, p2 = self.p.tolist()
+        v0, v1, v2 = self.v.tolist()
+        self.p = np.array([p0 + k0 * y0, p1 + k0 * y1, p2 + k0 * y2])
+        self.v = np.array([v0 + k1 * y0, v1 + k1 * y1, v2 + k1 * y2])
+        self._Pf = (p00 - k0 * p00, p01 - k0 * p01, p10 - k1 * p00, p11 - k1 * p01)
+        # Attitude: the correction seen at capture time applies unchanged now (body frame):
+        # phi = vee(E - E^T) / 2 of E = R_then^T R_z, times the gain
+        (_, e01, e02), (e10, _, e12), (e20, e21, _) = (R_then.T @ z.R).tolist()
+        k = self._k_att
+        self.R = self.R @ expm_so3_xyz(k * (0.5 * (e21 - e12)), k * (0.5 * (e02 - e20)), k * (0.5 * (e10 - e01)))
         self._n_corr += 1
         if self._n_corr % 1000 == 0:  # remove accumulated rounding from the product
             U, _, Vt = np.linalg.svd(self.R)
