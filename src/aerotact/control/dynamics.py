@@ -58,18 +58,20 @@ class RigidBodyModel:
         because it runs on every controller tick.
         """
         R = state.R
-        vx, vy, vz = R.T @ state.v
-        wx, wy, wz = state.omega
-        hx, hy, hz = self.J @ state.omega
+        # (Python floats: the same products as on NumPy scalars, and ``+ tau`` per element)
+        vx, vy, vz = (R.T @ state.v).tolist()
+        wx, wy, wz = state.omega.tolist()
+        hx, hy, hz = (self.J @ state.omega).tolist()
         m, mg = self.m, self.m * self.g
-        gx, gy, gz = R[2]
+        gx, gy, gz = R[2].tolist()
+        t0, t1, t2, t3, t4, t5 = np.asarray(tau, dtype=float).tolist()
         return np.array(
             [
-                m * (wy * vz - wz * vy) + mg * gx,
-                m * (wz * vx - wx * vz) + mg * gy,
-                m * (wx * vy - wy * vx) + mg * gz,
-                wy * hz - wz * hy,
-                wz * hx - wx * hz,
-                wx * hy - wy * hx,
+                m * (wy * vz - wz * vy) + mg * gx + t0,
+                m * (wz * vx - wx * vz) + mg * gy + t1,
+                m * (wx * vy - wy * vx) + mg * gz + t2,
+                wy * hz - wz * hy + t3,
+                wz * hx - wx * hz + t4,
+                wx * hy - wy * hx + t5,
             ]
-        ) + tau
+        )

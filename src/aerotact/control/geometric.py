@@ -130,30 +130,69 @@ class GeometricController:
         """
         m, J = self.model.m, self.model.J
         R, Om = state.R, state.omega
+        dt = self.dt
+        # Elementwise work on 3-vectors runs in Python floats: the same operations, in the same
+        # order, as the array expressions in the comments (NumPy's per-call cost on three numbers
+        # was most of this method); products with matrices stay NumPy's.
+        # e_p = p - p_d,  e_v = v - v_d
         e_p = state.p - sp.p
-        e_v = state.v - sp.v
+        ep0, ep1, ep2 = e_p.tolist()
+        v0, v1, v2 = state.v.tolist()
+        w0, w1, w2 = sp.v.tolist()
+        ev0, ev1, ev2 = v0 - w0, v1 - w1, v2 - w2
         if integrate and self.K_i > 0 and float(e_p @ e_p) < self._int_zone2:
+            # int_p = clip(int_p + e_p dt, -lim, lim)
             lim = self._int_lim_p
-            self.int_p = np.minimum(np.maximum(self.int_p + e_p * self.dt, -lim), lim)
-        a_fb = -self.K_p * e_p - self.K_v * e_v - self.K_i * self.int_p
+            i0, i1, i2 = self.int_p.tolist()
+            self.int_p = np.array([_clip(i0 + ep0 * dt, lim), _clip(i1 + ep1 * dt, lim), _clip(i2 + ep2 * dt, lim)])
+        i0, i1, i2 = self.int_p.tolist()
+        # a_fb = -K_p e_p - K_v e_v - K_i int_p
+        Kp, Kv, Ki = self.K_p, self.K_v, self.K_i
+        f0 = -Kp * ep0 - Kv * ev0 - Ki * i0
+        f1 = -Kp * ep1 - Kv * ev1 - Ki * i1
+        f2 = -Kp * ep2 - Kv * ev2 - Ki * i2
         # Bound the feedback acceleration within what the thrust bounds allow (horizontal
         # direction preserved, vertical separately).
-        n_xy = math.hypot(a_fb[0], a_fb[1])
+        n_xy = math.hypot(f0, f1)
         if n_xy > self._a_xy:
-            a_fb[:2] *= self._a_xy / n_xy
-        if abs(a_fb[2]) > self._a_z:
-            a_fb[2] = math.copysign(self._a_z, a_fb[2])
-        a_des = sp.a + a_fb
+            k = self._a_xy / n_xy
+            f0 *= k
+            f1 *= k
+        if abs(f2) > self._a_z:
+            f2 = math.copysign(self._a_z, f2)
+        d0, d1, d2 = sp.a.tolist()
+        a_des = np.array([d0 + f0, d1 + f1, d2 + f2])
         Rt = R.T
-        V_dot_des = Rt @ a_des - cross(Om, Rt @ state.v)
+        # V_dot_des = R^T a_des - Omega x (R^T v)
+        o0, o1, o2 = Om.tolist()
+        b0, b1, b2 = (Rt @ a_des).tolist()
+        u0, u1, u2 = (Rt @ state.v).tolist()
+        V0, V1, V2 = b0 - (o1 * u2 - o2 * u1), b1 - (o2 * u0 - o0 * u2), b2 - (o0 * u1 - o1 * u0)
 
         RdtR = sp.R.T @ R
-        e_R = _vee_skew(RdtR)
+        # e_R = vee(RdtR - RdtR^T) / 2
+        (_, r01, r02), (r10, _, r12), (r20, r21, _) = RdtR.tolist()
+        eR0, eR1, eR2 = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
         # e_W = Omega - R^T R_d Omega_d, with R^T R_d = (R_d^T R)^T
-        e_W = Om - RdtR.T @ sp.omega
+        c0, c1, c2 = (RdtR.T @ sp.omega).tolist()
+        eW0, eW1, eW2 = o0 - c0, o1 - c1, o2 - c2
         if integrate and self.K_RI > 0:
             lim = self._int_lim_R
-            self.int_R = np.minimum(np.maximum(self.int_R + e_R * self.dt, -lim), lim)
-        W_dot_des = -self.K_R * e_R - self.K_W * e_W - self.K_RI * self.int_R
-        self.e_p, self.e_R, self.a_des = e_p, e_R, a_des
-        return np.concatenate([m * V_dot_des, J @ W_dot_des])
+            j0, j1, j2 = self.int_R.tolist()
+            self.int_R = np.array([_clip(j0 + eR0 * dt, lim), _clip(j1 + eR1 * dt, lim), _clip(j2 + eR2 * dt, lim)])
+        j0, j1, j2 = self.int_R.tolist()
+        # W_dot_des = -K_R e_R - K_W e_W - K_RI int_R
+        KR, KW, KRI = self.K_R, self.K_W, self.K_RI
+        W_dot_des = np.array([-KR * eR0 - KW * eW0 - KRI * j0, -KR * eR1 - KW * eW1 - KRI * j1,
+                              -KR * eR2 - KW * eW2 - KRI * j2])
+        self.e_p, self.e_R, self.a_des = e_p, np.array([eR0, eR1, eR2]), a_des
+        # tau_p = [m V_dot_des; J W_dot_des]
+        return np.array([m * V0, m * V1, m * V2, *(J @ W_dot_des).tolist()])
+
+
+def _clip(x: float, lim: float) -> float:
+    """``np.minimum(np.maximum(x, -lim), lim)`` for one float, ties and NaN as NumPy's (which
+    return the second argument on a tie, and a NaN first argument)."""
+    lo = -lim
+    y = x if (x > lo or x != x) else lo
+    return y if (y < lim or y != y) else lim

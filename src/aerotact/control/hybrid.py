@@ -69,6 +69,17 @@ class HybridController:
         self._saturated = False
         self.tau = np.zeros(6)
         self.tau_prime = np.zeros(6)
+        self._lam_key: tuple | None = None
+        self._Lam: np.ndarray | None = None
+
+    def _selection(self) -> np.ndarray:
+        """``selection_matrix(R_B_E, lam)``, kept while both stay the same (read-only)."""
+        key = (self.lam, self.R_B_E.tobytes())
+        if key != self._lam_key:
+            self._Lam = selection_matrix(self.R_B_E, self.lam)
+            self._Lam.flags.writeable = False
+            self._lam_key = key
+        return self._Lam
 
     @property
     def engaged(self) -> bool:
@@ -105,7 +116,7 @@ class HybridController:
             self.u = u
             # tau_f = [R_B_W F_f; 0], F_f = u n (world)
             tau_f = np.concatenate([state.R.T @ (u * n), np.zeros(3)])
-            Lam = selection_matrix(self.R_B_E, self.lam)
+            Lam = self._selection()
             # eq. (5): tau = (I - Lambda) tau_p + Lambda tau_f
             tau = tau_p - Lam @ tau_p + Lam @ tau_f
         tau_prime = self.model.linearize(state, tau)

@@ -173,6 +173,10 @@ class Supervisor:
         self._h0 = 0
         self._n_window = max(1, int(round(c.jump_window_s / dt)))
         self._residual = np.zeros(3)
+        # the freshness limit of each stream checked, in the order of the findings
+        common = {"ft": c.ft_max_age_s, "tactile": c.tactile_max_age_s} if contact else {}
+        self._limits_mocap = {"imu": c.imu_max_age_s, "mocap": c.mocap_max_age_s, **common}
+        self._limits_autopilot = {"imu": c.imu_max_age_s, "autopilot": c.autopilot_max_age_s, **common}
         self.residual_peak_n = 0.0  # the largest unexplained force seen while airborne [N]
         self._alpha = 1.0 - math.exp(-dt / c.residual_tau_s)
 
@@ -246,10 +250,7 @@ class Supervisor:
         """
         c = self.config
         # the state stream is the motion capture, or the autopilot's estimate when the stack uses it
-        limits = {"imu": c.imu_max_age_s,
-                  **({"autopilot": c.autopilot_max_age_s} if "autopilot" in ages else {"mocap": c.mocap_max_age_s})}
-        if self.contact:
-            limits.update(ft=c.ft_max_age_s, tactile=c.tactile_max_age_s)
+        limits = self._limits_autopilot if "autopilot" in ages else self._limits_mocap
         for stream, lim in limits.items():
             age = ages.get(stream, math.inf)
             if age > lim and stream not in self.unhealthy:
@@ -281,9 +282,16 @@ class Supervisor:
                     self._over_since.pop(src, None)
         if imu_accel_B is not None and airborne:
             # unexplained force: m f_imu = F_rotors + F_contact + F_other (gravity is not in f_imu)
-            r = self.m * imu_accel_B - commanded_force_B - contact_force_B
-            self._residual += self._alpha * (r - self._residual)
-            mag = float(np.linalg.norm(self._residual))
+            # (per axis in Python floats: the operations of r = m f - F_cmd - F_c and
+            # residual += alpha (r - residual) on the arrays, in their order)
+            m, alpha = self.m, self._alpha
+            a0, a1, a2 = np.asarray(imu_accel_B, dtype=float).tolist()
+            c0, c1, c2 = np.asarray(commanded_force_B, dtype=float).tolist()
+            f0, f1, f2 = np.asarray(contact_force_B, dtype=float).tolist()
+            s0, s1, s2 = self._residual.tolist()
+            res = self._residual = np.array([s0 + alpha * (m * a0 - c0 - f0 - s0), s1 + alpha * (m * a1 - c1 - f1 - s1),
+                                             s2 + alpha * (m * a2 - c2 - f2 - s2)])
+            mag = math.sqrt(float(res.dot(res)))  # np.linalg.norm's formula for a real vector
             self.residual_peak_n = max(self.residual_peak_n, mag)
             if mag > c.residual_max_n and "vehicle" not in self.unhealthy:
                 self._fault(t, "vehicle", f"{mag:.1f} N on the vehicle that rotors and contact do not explain "

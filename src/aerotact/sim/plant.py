@@ -328,7 +328,8 @@ class SimPlant:
     def crash(self, p_ref: np.ndarray, max_err_m: float, max_tilt_deg: float) -> str:
         """Why the vehicle counts as crashed against the reference ``p_ref`` ("" when it does not)."""
         p, cos_tilt = self.world.position_and_tilt_cos()
-        err = float(np.linalg.norm(p - p_ref))
+        d = p - p_ref
+        err = math.sqrt(float(d.dot(d)))  # np.linalg.norm's own formula for a real vector, without its checks
         tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
         if not math.isfinite(err) or err > max_err_m:
             return f"position error {err:.2f} m"

@@ -74,7 +74,11 @@ class Allocator:
         if not math.isfinite(float(w.sum())):  # NaN and inf propagate through the sum
             raise ValueError(f"wrench must be finite, got {w.tolist()}")
         f = self.B_inv @ w
-        f_lo, f_hi = float(f.min()), float(f.max())
+        fl = f.tolist()
+        if math.isfinite(sum(fl)):  # no NaN or inf: Python's min and max are NumPy's
+            f_lo, f_hi = min(fl), max(fl)
+        else:
+            f_lo, f_hi = float(f.min()), float(f.max())
         if f_lo >= self.f_min - _EPS and f_hi <= self.f_max + _EPS:
             if f_lo < self.f_min or f_hi > self.f_max:  # rounding only
                 f = np.minimum(np.maximum(f, self.f_min), self.f_max)
