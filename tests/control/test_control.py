@@ -123,3 +123,83 @@ def test_bad_waypoint_rejected():
         Waypoint((0, float("nan"), 1))
     with pytest.raises(ValueError, match="hold_s"):
         Waypoint((0, 0, 1), hold_s=-1)
+
+
+class _ArrayGeometric:
+    """The geometric controller's update as the array expressions it stands for (before it ran
+    on Python floats, issue 18): the reference of the bit-for-bit test below."""
+
+    def __init__(self, c: GeometricController):
+        self.c = c
+        self.int_p, self.int_R = c.int_p.copy(), c.int_R.copy()
+
+    def update(self, state, sp, integrate=True):
+        from aerotact.so3 import cross
+
+        c = self.c
+        m, J = c.model.m, c.model.J
+        R, Om = state.R, state.omega
+        e_p = state.p - sp.p
+        e_v = state.v - sp.v
+        if integrate and c.K_i > 0 and float(e_p @ e_p) < c._int_zone2:
+            lim = c._int_lim_p
+            self.int_p = np.minimum(np.maximum(self.int_p + e_p * c.dt, -lim), lim)
+        a_fb = -c.K_p * e_p - c.K_v * e_v - c.K_i * self.int_p
+        n_xy = math.hypot(a_fb[0], a_fb[1])
+        if n_xy > c._a_xy:
+            a_fb[:2] *= c._a_xy / n_xy
+        if abs(a_fb[2]) > c._a_z:
+            a_fb[2] = math.copysign(c._a_z, a_fb[2])
+        a_des = sp.a + a_fb
+        Rt = R.T
+        V_dot_des = Rt @ a_des - cross(Om, Rt @ state.v)
+        RdtR = sp.R.T @ R
+        A = RdtR
+        e_R = 0.5 * np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
+        e_W = Om - RdtR.T @ sp.omega
+        if integrate and c.K_RI > 0:
+            lim = c._int_lim_R
+            self.int_R = np.minimum(np.maximum(self.int_R + e_R * c.dt, -lim), lim)
+        W_dot_des = -c.K_R * e_R - c.K_W * e_W - c.K_RI * self.int_R
+        return np.concatenate([m * V_dot_des, J @ W_dot_des]), e_R, a_des
+
+
+@pytest.mark.parametrize("kw", [{}, {"pos_int_limit_m_s2": 0.0, "att_int_limit_rad_s2": 0.0},
+                                {"acc_limit_xy_m_s2": 0.2, "acc_limit_z_m_s2": 0.1}])
+def test_geometric_update_on_floats_equals_the_array_expressions_bit_for_bit(kw):
+    from aerotact.so3 import expm_so3
+
+    ctrl = GeometricController(BODY, MotionControlConfig(**kw), DT)
+    ref = _ArrayGeometric(ctrl)
+    rng = np.random.default_rng(3)
+    for k in range(600):
+        s = 0.02 if k % 3 else 1.0  # inside and outside the integrator zone
+        state = VehicleState(k * DT, rng.normal(0, s, 3), expm_so3(rng.normal(0, 0.2, 3)), rng.normal(0, 0.5, 3),
+                             rng.normal(0, 1.0, 3))
+        sp = Setpoint(k * DT, rng.normal(0, s, 3), rng.normal(0, 0.5, 3), rng.normal(0, 1.0, 3),
+                      expm_so3(rng.normal(0, 0.2, 3)), rng.normal(0, 1.0, 3))
+        integrate = k % 7 != 0
+        got = ctrl.update(state, sp, integrate)
+        want, e_R, a_des = ref.update(state, sp, integrate)
+        assert got.tobytes() == want.tobytes()
+        assert ctrl.e_R.tobytes() == e_R.tobytes() and ctrl.a_des.tobytes() == a_des.tobytes()
+        assert ctrl.int_p.tobytes() == ref.int_p.tobytes() and ctrl.int_R.tobytes() == ref.int_R.tobytes()
+
+
+def test_linearize_on_floats_equals_the_numpy_scalar_expressions():
+    from aerotact.so3 import expm_so3
+
+    rng = np.random.default_rng(8)
+    for k in range(300):
+        state = VehicleState(0.0, Z, expm_so3(rng.normal(0, 0.5, 3)), rng.normal(0, 1, 3), rng.normal(0, 2, 3))
+        tau = rng.normal(0, 5, 6)
+        R = state.R
+        vx, vy, vz = R.T @ state.v
+        wx, wy, wz = state.omega
+        hx, hy, hz = BODY.J @ state.omega
+        m, mg = BODY.m, BODY.m * BODY.g
+        gx, gy, gz = R[2]
+        want = np.array([m * (wy * vz - wz * vy) + mg * gx, m * (wz * vx - wx * vz) + mg * gy,
+                         m * (wx * vy - wy * vx) + mg * gz, wy * hz - wz * hy, wz * hx - wx * hz,
+                         wx * hy - wy * hx]) + tau
+        assert BODY.linearize(state, tau).tobytes() == want.tobytes()

@@ -30,6 +30,9 @@ from aerotact.types import BaseWrench
 __all__ = ["FtConfig", "FtSensor"]
 
 
+_TWO_PI = 2 * math.pi
+
+
 class FtConfig(BlockConfig):
     """F/T sensor parameters (sources in the module docstring)."""
 
@@ -78,7 +81,7 @@ class FtSensor:
         self._rng = rng
         d = rng.normal(size=(n_rotors, 3))
         self._dirs = d / np.linalg.norm(d, axis=1, keepdims=True)
-        self._phase = rng.uniform(0, 2 * math.pi, n_rotors)
+        self._phase = rng.uniform(0, 2 * math.pi, n_rotors).tolist()  # per rotor [rad], Python floats
         self.bias = np.zeros(6)
         self._sq_dt = math.sqrt(self.dt)
         c = config
@@ -115,10 +118,12 @@ class FtSensor:
         key = w.tolist()
         if key != self._w_key:
             self._w_key = key
-            self._w_dt = w * self.dt
+            self._w_dt = (w * self.dt).tolist()
             self._amp_w = self.config.vibration_m_s2 * (w / self.w_hover) ** 2
-        self._phase = (self._phase + self._w_dt) % (2 * math.pi)
-        amp = self._amp_w * np.sin(self._phase)
+        # phase = (phase + w dt) mod 2 pi per rotor in Python floats (Python's float % is NumPy's
+        # remainder: fmod, then the divisor added to a remainder of the other sign)
+        self._phase = phase = [(p + d) % _TWO_PI for p, d in zip(self._phase, self._w_dt)]
+        amp = self._amp_w * np.sin(np.array(phase))
         v0, v1, v2 = (amp @ self._dirs).tolist()
         k = self._k
         if k == len(self._white):

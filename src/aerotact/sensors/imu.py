@@ -30,17 +30,36 @@ class Imu:
     ----------
     config : ImuConfig
     rng : numpy.random.Generator
+        Owned by the IMU from here on (its noise is drawn in blocks, see ``read``).
     """
+
+    _BLOCK = 512  # readings of noise drawn at once
 
     def __init__(self, config: ImuConfig, rng: np.random.Generator):
         self.config = config
         self._rng = rng
+        # The six standard normals of each reading are drawn a block of readings at a time:
+        # the same numbers as one draw per reading (NumPy fills arrays from the stream in
+        # order), without the generator's per-call cost at the controller rate. Anything else
+        # drawing from the generator would see its stream advanced by up to a block.
+        self._noise: list[list[float]] = []
+        self._k = 0
 
     def read(self, ideal: ImuSample) -> ImuSample:
         c = self.config
-        n = self._rng.normal(0.0, 1.0, 6)
+        k = self._k
+        if k == len(self._noise):
+            self._noise = self._rng.normal(0.0, 1.0, (self._BLOCK, 6)).tolist()
+            k = 0
+        self._k = k + 1
+        n0, n1, n2, n3, n4, n5 = self._noise[k]
+        sg, sa = c.gyro_noise_rad_s, c.accel_noise_m_s2
+        # gyro + sigma_g n[:3], accel + sigma_a n[3:], per axis in Python floats (the same
+        # products and sums as the array expressions)
+        g0, g1, g2 = np.asarray(ideal.gyro, dtype=float).tolist()
+        a0, a1, a2 = np.asarray(ideal.accel, dtype=float).tolist()
         return ImuSample(
             ideal.t,
-            ideal.gyro + c.gyro_noise_rad_s * n[:3],
-            ideal.accel + c.accel_noise_m_s2 * n[3:],
+            np.array([g0 + sg * n0, g1 + sg * n1, g2 + sg * n2]),
+            np.array([a0 + sa * n3, a1 + sa * n4, a2 + sa * n5]),
         )

@@ -15,7 +15,7 @@ from pydantic import Field
 
 from aerotact.clock import Clock
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3
+from aerotact.so3 import expm_so3_xyz
 from aerotact.types import MocapSample, VehicleState
 
 __all__ = ["MocapConfig", "MotionCapture"]
@@ -51,11 +51,36 @@ class MotionCapture:
         self._sig_p = config.pos_noise_m
         self._sig_r = math.radians(config.att_noise_deg)
         self._queue: collections.deque[MocapSample] = collections.deque()
+        # Per capture the generator gives 3 position normals (when sigma_p > 0), then 3 for the
+        # attitude (when sigma_r > 0), drawn a block of captures at a time: the same numbers,
+        # each ``0 + sigma z`` as its own draw computes it (NumPy fills arrays from the stream
+        # in order), without the per-call cost. The generator belongs to this sensor.
+        self._scales = [self._sig_p] * 3 * (self._sig_p > 0) + [self._sig_r] * 3 * (self._sig_r > 0)
+        self._noise: list[list[float]] = []
+        self._k = 0
+
+    _BLOCK = 256  # captures of noise drawn at once
 
     def capture(self, truth: VehicleState) -> None:
         """Take a pose from the true state now; it becomes available after the latency."""
-        p = truth.p + self._rng.normal(0.0, self._sig_p, 3) if self._sig_p > 0 else truth.p.copy()
-        R = truth.R @ expm_so3(self._rng.normal(0.0, self._sig_r, 3)) if self._sig_r > 0 else truth.R
+        if self._scales:
+            k = self._k
+            if k == len(self._noise):
+                self._noise = self._rng.normal(0.0, self._scales, (self._BLOCK, len(self._scales))).tolist()
+                k = 0
+            self._k = k + 1
+            n = self._noise[k]
+        if self._sig_p > 0:
+            # p + noise per axis in Python floats (the array sum's additions)
+            p0, p1, p2 = np.asarray(truth.p, dtype=float).tolist()
+            p = np.array([p0 + n[0], p1 + n[1], p2 + n[2]])
+        else:
+            p = truth.p.copy()
+        if self._sig_r > 0:
+            j = 3 if self._sig_p > 0 else 0
+            R = truth.R @ expm_so3_xyz(n[j], n[j + 1], n[j + 2])
+        else:
+            R = truth.R
         self._queue.append(MocapSample(truth.t, truth.t + self.latency_s, p, R))
 
     def pending(self, t: float) -> bool:

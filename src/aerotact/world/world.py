@@ -72,6 +72,10 @@ class World:
         self._tip_site = m.site("tip").id
         self._R_B_E = self.vehicle.R_B_E
         self._cf = np.zeros(6)
+        # Views of MjData's buffers (allocated once with the data) written or read every tick:
+        # each attribute access builds a new array object
+        self._ctrl = self.data.ctrl
+        self._sensordata = self.data.sensordata
         self._vel6 = np.zeros(6)
         self._surface: WallSurface | None = None
         if spawn_R is not None:
@@ -87,7 +91,7 @@ class World:
 
     def set_thrusts(self, thrusts: np.ndarray) -> None:
         """Rotor thrusts [N] applied from the next step on (drag torque follows from the gear)."""
-        self.data.ctrl[:] = thrusts
+        self._ctrl[:] = thrusts
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` ticks."""
@@ -189,7 +193,7 @@ class World:
         """:meth:`base_wrench` as (time [s], force (3,), torque (3,)) views of MuJoCo's sensor
         buffer, not copied: valid until the next step, for a reader that only reads them (the
         F/T sensor, every physics tick)."""
-        s = self.data.sensordata
+        s = self._sensordata
         f, t = self._ft_force_adr, self._ft_torque_adr
         return float(self.data.time), s[f : f + 3], s[t : t + 3]
 

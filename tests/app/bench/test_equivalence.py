@@ -391,3 +391,54 @@ def test_compiled_relief_imprint_equals_the_numpy_passes_bit_for_bit():
                                                         table_l.astype(np.float64), table_mean.astype(np.float64))
         np.testing.assert_array_equal(got_level.view(np.uint32), level.view(np.uint32))
         np.testing.assert_array_equal(got_imprint.view(np.uint32), imprint.view(np.uint32))
+
+
+# ---------------------------------------------------------------- per-tick sensors in floats (issue 18)
+
+@pytest.mark.parametrize("noise", [{}, {"pos_noise_m": 0.0}, {"att_noise_deg": 0.0},
+                                   {"pos_noise_m": 0.0, "att_noise_deg": 0.0}])
+def test_mocap_noise_drawn_in_blocks_equals_one_draw_per_capture(noise):
+    import math
+
+    from aerotact.clock import Clock
+    from aerotact.sensors.mocap import MocapConfig, MotionCapture
+    from aerotact.so3 import expm_so3
+    from aerotact.types import VehicleState
+
+    cfg = MocapConfig(**noise)
+    mc = MotionCapture(cfg, Clock(1200), np.random.default_rng(9))
+    ref, rng = np.random.default_rng(9), np.random.default_rng(1)
+    sp, sr = cfg.pos_noise_m, math.radians(cfg.att_noise_deg)
+    for k in range(MotionCapture._BLOCK * 2 + 7):  # across block boundaries
+        tr = VehicleState(k / 240, rng.normal(size=3), expm_so3(rng.normal(size=3)), rng.normal(size=3),
+                          rng.normal(size=3))
+        mc.capture(tr)
+        got = mc.available(1e9)[0]
+        p = tr.p + ref.normal(0.0, sp, 3) if sp > 0 else tr.p.copy()
+        R = tr.R @ expm_so3(ref.normal(0.0, sr, 3)) if sr > 0 else tr.R
+        assert got.p.tobytes() == p.tobytes() and got.R.tobytes() == R.tobytes()
+
+
+def test_imu_noise_drawn_in_blocks_equals_one_draw_per_reading():
+    from aerotact.sensors.imu import Imu, ImuConfig
+    from aerotact.types import ImuSample
+
+    c = ImuConfig()
+    imu, ref, rng = Imu(c, np.random.default_rng(4)), np.random.default_rng(4), np.random.default_rng(2)
+    for k in range(Imu._BLOCK * 2 + 5):
+        ideal = ImuSample(k / 300, rng.normal(size=3), rng.normal(size=3))
+        got = imu.read(ideal)
+        n = ref.normal(0.0, 1.0, 6)
+        assert got.gyro.tobytes() == (ideal.gyro + c.gyro_noise_rad_s * n[:3]).tobytes()
+        assert got.accel.tobytes() == (ideal.accel + c.accel_noise_m_s2 * n[3:]).tobytes()
+
+
+def test_python_float_remainder_is_numpys_for_the_ft_phase():
+    import math
+
+    rng = np.random.default_rng(0)
+    a = np.concatenate([rng.uniform(-20.0, 40.0, 100_000), [0.0, -0.0, 2 * math.pi, -2 * math.pi, 1e-320]])
+    d = rng.uniform(0.0, 0.5, a.size)
+    want = (a + d) % (2 * math.pi)
+    got = np.array([(x + y) % (2 * math.pi) for x, y in zip(a.tolist(), d.tolist())])
+    assert got.tobytes() == want.tobytes()
