@@ -27,8 +27,9 @@ _I3 = np.eye(3)
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of two 3-vectors (``np.cross`` costs ~40 us on small arrays)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
+    # (float64 arrays as Python floats: the same products as on NumPy scalars, cheaper)
+    a0, a1, a2 = a.tolist() if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (3,) else a
+    b0, b1, b2 = b.tolist() if type(b) is np.ndarray and b.dtype == np.float64 and b.shape == (3,) else b
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 

@@ -1,3 +1,4 @@
+import bisect
 import math
 
 import numpy as np
@@ -203,3 +204,26 @@ def test_linearize_on_floats_equals_the_numpy_scalar_expressions():
                          m * (wx * vy - wy * vx) + mg * gz, wy * hz - wz * hy, wz * hx - wx * hz,
                          wx * hy - wy * hx]) + tau
         assert BODY.linearize(state, tau).tobytes() == want.tobytes()
+
+
+def test_trajectory_samples_on_floats_equal_the_array_expressions():
+    from aerotact.so3 import euler_rates_to_body
+
+    traj = Trajectory(np.array([0.1, -0.2, 0.3]), [Waypoint((1.0, 0.5, 1.2), (0.0, 0.0, 30.0), hold_s=0.5),
+                                                   Waypoint((0.2, 0.4, 0.8), (0.0, 0.0, -20.0))])
+    for t in np.linspace(-0.5, traj.end_time + 0.5, 701):
+        got = traj.sample(float(t))
+        i = bisect.bisect_right(traj._starts, t) - 1
+        s = traj._segs[i] if i >= 0 else None
+        if s is None or not (s.T > 0 and t < s.t0 + s.T):
+            continue
+        tau = (t - s.t0) / s.T
+        t2, t3 = tau * tau, tau * tau * tau
+        sv = 10 * t3 - 15 * t3 * tau + 6 * t3 * t2
+        sd = (30 * t2 - 60 * t3 + 30 * t2 * t2) / s.T
+        sdd = (60 * tau - 180 * t2 + 120 * t3) / (s.T * s.T)
+        dp, de = s.p1 - s.p0, s.e1 - s.e0
+        e = s.e0 + sv * de
+        for g, w in ((got.p, s.p0 + sv * dp), (got.v, sd * dp), (got.a, sdd * dp), (got.R, rpy_to_R(*e)),
+                     (got.omega, euler_rates_to_body(e, sd * de))):
+            assert g.tobytes() == w.tobytes()

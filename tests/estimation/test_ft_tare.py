@@ -77,3 +77,19 @@ def test_a_contact_right_after_another_keeps_the_old_tare():
     np.testing.assert_allclose(tare.value, 0.2, atol=0.02)
     assert tare.tares == 1 and np.all(tare.std > std0)
     tare.update(t_end + 0.3, None, touching=False)  # a missing reading is skipped
+
+
+def test_compensation_on_floats_equals_the_array_expressions():
+    from aerotact.estimation.contact_force import FtCompensator
+    from aerotact.so3 import cross, expm_so3
+    from aerotact.types import BaseWrench, ImuSample
+
+    rng = np.random.default_rng(6)
+    R_B_E = expm_so3(rng.normal(0, 1, 3))
+    comp = FtCompensator(0.3, np.array([0.25, 0.01, -0.02]), R_B_E)
+    for _ in range(300):
+        imu = ImuSample(0.0, rng.normal(0, 2, 3), rng.normal(0, 3, 3) + [0, 0, 9.81])
+        ft = BaseWrench(0.0, rng.normal(0, 5, 3), np.zeros(3))
+        w = imu.gyro
+        want = 0.3 * (R_B_E.T @ (imu.accel + cross(w, cross(w, comp.r)))) - ft.force
+        assert comp.contact_force(ft, imu).tobytes() == want.tobytes()

@@ -134,6 +134,10 @@ class Trajectory:
             p, e = p1, e1
         self.end_time = t
         self._starts = [s.t0 for s in self._segs]
+        # Per segment, as Python floats: p0, p1 - p0, e0, e1 - e0 (the differences the
+        # reference's array expressions took on every sample)
+        self._seg_f = [(s.p0.tolist(), (s.p1 - s.p0).tolist(), s.e0.tolist(), (s.e1 - s.e0).tolist())
+                       for s in self._segs]
         self._hold_times = [h[0] for h in self._holds]
         # Holding setpoints are constant: build their arrays once (read-only, shared).
         z = np.zeros(3)
@@ -162,12 +166,14 @@ class Trajectory:
                 sv = 10 * t3 - 15 * t3 * tau + 6 * t3 * t2
                 sd = (30 * t2 - 60 * t3 + 30 * t2 * t2) / s.T
                 sdd = (60 * tau - 180 * t2 + 120 * t3) / (s.T * s.T)
-                dp = s.p1 - s.p0
-                de = s.e1 - s.e0
-                e = s.e0 + sv * de
+                # p = p0 + sv dp, v = sd dp, a = sdd dp, e = e0 + sv de per axis (Python floats:
+                # the array expressions' operations)
+                (p0, p1, p2), (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = self._seg_f[i]
+                e = (e0 + sv * f0, e1 + sv * f1, e2 + sv * f2)
                 R = rpy_to_R(*e)
-                om = euler_rates_to_body(e, sd * de)
-                return Setpoint(t, s.p0 + sv * dp, sd * dp, sdd * dp, R, om)
+                om = euler_rates_to_body(e, (sd * f0, sd * f1, sd * f2))
+                return Setpoint(t, np.array([p0 + sv * d0, p1 + sv * d1, p2 + sv * d2]),
+                                np.array([sd * d0, sd * d1, sd * d2]), np.array([sdd * d0, sdd * d1, sdd * d2]), R, om)
         # Holding: the latest target reached by time t.
         j = bisect.bisect_right(self._hold_times, t) - 1
         P, R = self._hold_sp[max(j, 0)]

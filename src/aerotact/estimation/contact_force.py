@@ -66,9 +66,14 @@ class FtCompensator:
 
     def contact_force(self, ft: BaseWrench, imu: ImuSample) -> np.ndarray:
         w = imu.gyro
-        # F_c = m_r (f_imu + Omega x (Omega x r)) - F_ft, in E
-        f_r = imu.accel + cross(w, cross(w, self.r))
-        return self.m * (self.R_E_B @ f_r) - ft.force
+        # F_c = m_r (f_imu + Omega x (Omega x r)) - F_ft, in E; the elementwise work in Python
+        # floats (the same operations as the array expressions), the rotation NumPy's
+        c0, c1, c2 = cross(w, cross(w, self.r)).tolist()
+        a0, a1, a2 = np.asarray(imu.accel, dtype=float).tolist()
+        g0, g1, g2 = (self.R_E_B @ np.array([a0 + c0, a1 + c1, a2 + c2])).tolist()
+        f0, f1, f2 = np.asarray(ft.force, dtype=float).tolist()
+        m = self.m
+        return np.array([m * g0 - f0, m * g1 - f1, m * g2 - f2])
 
 
 def tactile_to_E(force_S: np.ndarray) -> np.ndarray:
