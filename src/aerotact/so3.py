@@ -94,9 +94,13 @@ def rpy_to_R(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 def R_to_rpy(R: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw [rad] of ``R = Rz Ry Rx``; pitch in [-pi/2, pi/2]."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
+    if type(R) is np.ndarray and R.dtype == np.float64 and R.shape == (3, 3):
+        (r00, _, _), (r10, _, _), (r20, r21, r22) = R.tolist()  # the same floats as R[i, j]
+    else:
+        r00, r10, r20, r21, r22 = R[0, 0], R[1, 0], R[2, 0], R[2, 1], R[2, 2]
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    roll = math.atan2(r21, r22)
+    yaw = math.atan2(r10, r00)
     return np.array([roll, pitch, yaw])
 
 

@@ -306,7 +306,8 @@ class SimPlant:
         if tc is not None and tc.other == "wall":
             n_t = (state.R @ self.vehicle.R_B_E).T @ self.n_W
             push = -float(tc.force_E @ n_t)
-            shear = float(np.linalg.norm(tc.force_E - (tc.force_E @ n_t) * n_t))
+            d = tc.force_E - (tc.force_E @ n_t) * n_t
+            shear = math.sqrt(float(d.dot(d)))  # np.linalg.norm's formula for a real vector
         else:
             push, shear = 0.0, 0.0
         gap = math.nan
