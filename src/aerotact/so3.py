@@ -16,6 +16,7 @@ __all__ = [
     "rpy_to_R",
     "R_to_rpy",
     "expm_so3",
+    "expm_so3_xyz",
     "rotation_angle",
     "euler_rates_to_body",
 ]
@@ -26,8 +27,9 @@ _I3 = np.eye(3)
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of two 3-vectors (``np.cross`` costs ~40 us on small arrays)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
+    # (float64 arrays as Python floats: the same products as on NumPy scalars, cheaper)
+    a0, a1, a2 = a.tolist() if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (3,) else a
+    b0, b1, b2 = b.tolist() if type(b) is np.ndarray and b.dtype == np.float64 and b.shape == (3,) else b
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -44,7 +46,9 @@ def vee(S: np.ndarray) -> np.ndarray:
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
+    # Python floats for a float64 array: the same products as NumPy scalars, at a fraction of
+    # their cost (the physics' attitude is converted several times a tick)
+    w, x, y, z = q.tolist() if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) else q
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -90,15 +94,27 @@ def rpy_to_R(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 def R_to_rpy(R: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw [rad] of ``R = Rz Ry Rx``; pitch in [-pi/2, pi/2]."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
+    if type(R) is np.ndarray and R.dtype == np.float64 and R.shape == (3, 3):
+        (r00, _, _), (r10, _, _), (r20, r21, r22) = R.tolist()  # the same floats as R[i, j]
+    else:
+        r00, r10, r20, r21, r22 = R[0, 0], R[1, 0], R[2, 0], R[2, 1], R[2, 2]
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    roll = math.atan2(r21, r22)
+    yaw = math.atan2(r10, r00)
     return np.array([roll, pitch, yaw])
 
 
 def expm_so3(w: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp([w]_x)`` (Rodrigues) of a rotation vector [rad]."""
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    if type(w) is np.ndarray and w.dtype == np.float64 and w.shape == (3,):
+        x, y, z = w.tolist()  # the same floats as float(w[i]), in one call
+    else:
+        x, y, z = float(w[0]), float(w[1]), float(w[2])
+    return expm_so3_xyz(x, y, z)
+
+
+def expm_so3_xyz(x: float, y: float, z: float) -> np.ndarray:
+    """:func:`expm_so3` of the rotation vector ``(x, y, z)`` [rad] given as Python floats."""
     th2 = x * x + y * y + z * z
     if th2 < 1e-18:
         a, b = 1.0, 0.5

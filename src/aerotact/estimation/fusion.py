@@ -48,7 +48,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from aerotact.configbase import BlockConfig
-from aerotact.estimation.kalman import KalmanFilter
+from aerotact.estimation.kalman import KalmanFilter, _all_finite
 
 __all__ = ["FusionConfig", "ContactForceFilter", "BIAS_STATES", "TACTILE_NOISE"]
 
@@ -205,7 +205,7 @@ class ContactForceFilter:
         """Fuse an F/T contact-force measurement taken at ``t`` (None or non-finite: skip)."""
         if not self.use_ft:
             return
-        if force_E is None or not np.isfinite(force_E).all():
+        if force_E is None or not _all_finite(np.asarray(force_E, dtype=float)):
             self.skipped["ft"] += 1
             self._predict_to(t)
             return
@@ -324,6 +324,15 @@ class ContactForceFilter:
     def bias_tac(self) -> np.ndarray:
         """Estimated tactile offset of the present contact, E [N] (zeros without that state)."""
         return self.kf.x[self._i_tac].copy() if self._i_tac is not None else np.zeros(3)
+
+    def bias_pushes(self, n_E: np.ndarray) -> tuple[float, float]:
+        """The F/T bias and the tactile offset as pushes along the unit normal ``n_E`` (E):
+        ``-b . n`` [N] each (0 without the state); the numbers ``-float(bias_ft @ n_E)`` and
+        ``-float(bias_tac @ n_E)`` give, without their copies."""
+        x = self.kf.x
+        b_ft = -float(x[self._i_ft] @ n_E) if self._i_ft is not None else -float(np.zeros(3) @ n_E)
+        b_tac = -float(x[self._i_tac] @ n_E) if self._i_tac is not None else -float(np.zeros(3) @ n_E)
+        return b_ft, b_tac
 
     @property
     def force_std(self) -> np.ndarray:

@@ -227,7 +227,7 @@ class SimPlant:
                 self._truths[frame.index] = truth
                 out.append(frame)
         if self.ft is not None:
-            out.append(self.ft.read(w.base_wrench(), self.motors.omega))
+            out.append(self.ft.sample(*w.base_wrench_views(), self.motors.omega))
         if self.mocap.pending(t):
             out.extend(self.mocap.available(t))
         if k % self.command_divisor == 0:
@@ -306,7 +306,8 @@ class SimPlant:
         if tc is not None and tc.other == "wall":
             n_t = (state.R @ self.vehicle.R_B_E).T @ self.n_W
             push = -float(tc.force_E @ n_t)
-            shear = float(np.linalg.norm(tc.force_E - (tc.force_E @ n_t) * n_t))
+            d = tc.force_E - (tc.force_E @ n_t) * n_t
+            shear = math.sqrt(float(d.dot(d)))  # np.linalg.norm's formula for a real vector
         else:
             push, shear = 0.0, 0.0
         gap = math.nan
@@ -328,7 +329,8 @@ class SimPlant:
     def crash(self, p_ref: np.ndarray, max_err_m: float, max_tilt_deg: float) -> str:
         """Why the vehicle counts as crashed against the reference ``p_ref`` ("" when it does not)."""
         p, cos_tilt = self.world.position_and_tilt_cos()
-        err = float(np.linalg.norm(p - p_ref))
+        d = p - p_ref
+        err = math.sqrt(float(d.dot(d)))  # np.linalg.norm's own formula for a real vector, without its checks
         tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
         if not math.isfinite(err) or err > max_err_m:
             return f"position error {err:.2f} m"
