@@ -48,7 +48,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from aerotact.configbase import BlockConfig
-from aerotact.estimation.kalman import KalmanFilter, _all_finite
+from aerotact.estimation.kalman import KalmanFilter, _all_finite, _predict_joseph_c
 
 __all__ = ["FusionConfig", "ContactForceFilter", "BIAS_STATES", "TACTILE_NOISE"]
 
@@ -219,9 +219,22 @@ class ContactForceFilter:
     def _apply(self, t: float, z: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
         """Predict to ``t``, fuse ``z = H x + v, v ~ N(0, R)``, and log it with the state after
         it (for re-application when an older tactile frame arrives)."""
+        kf = self.kf
+        if kf.compiled and _predict_joseph_c is not None and z.shape == (3,) and R.shape == (3, 3):
+            # The prediction and the update in one compiled call (the same arithmetic; ~18,600
+            # a push flight): its x and P are fresh arrays that nothing writes into in place
+            # but start_contact, which drops the log, so the log keeps them without copies.
+            dt = t - self.t
+            x, P, ok = _predict_joseph_c(kf.x, kf.P, self._Q_rate, dt, z, H, R)
+            if ok:
+                kf.x, kf.P = x, P
+                if not (dt <= 0):
+                    self.t = t
+                self._log.append((t, z, H, R, x, P, self.t))
+                return
         self._predict_to(t)
-        self.kf.update(z, H, R)
-        self._log.append((t, z, H, R, self.kf.x.copy(), self.kf.P.copy(), self.t))
+        kf.update(z, H, R)
+        self._log.append((t, z, H, R, kf.x.copy(), kf.P.copy(), self.t))
 
     def update_tactile(self, t_capture: float, t_now: float, force_E: np.ndarray | None,
                        std_E: np.ndarray | None = None, in_contact: bool = True) -> None:

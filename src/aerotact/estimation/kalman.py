@@ -191,12 +191,42 @@ def _joseph_update(x, P, z, H, R):  # pragma: no cover - compiled
     return x2, P2, y, S, nis, ok
 
 
+def _predict_joseph(x, P, Q_rate, dt, z, H, R):  # pragma: no cover - compiled
+    """``P + Q_rate * dt`` (unless ``dt <= 0``: no prediction) and then :func:`_joseph_update`
+    in one dispatch, for float64 x (n,), P and Q_rate (n, n), z (m,), H (m, n), R (m, m).
+
+    Returns (x, P, ok), fresh arrays; ok False where z or R is not finite or the update's own
+    ok is False (the caller then runs the two steps in Python, for their errors). The
+    prediction is NumPy's two elementwise products in the same order, so the results are
+    those of the two steps bit for bit."""
+    m = z.shape[0]
+    ok = True
+    for i in range(m):
+        ok = ok and np.isfinite(z[i])
+        for j in range(m):
+            ok = ok and np.isfinite(R[i, j])
+    if not ok:
+        return x, P, False
+    if not (dt <= 0.0):
+        n = x.shape[0]
+        Pp = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                Pp[i, j] = P[i, j] + Q_rate[i, j] * dt
+    else:
+        Pp = P
+    x2, P2, _, _, _, ok = _joseph_update(x, Pp, z, H, R)
+    return x2, P2, ok
+
+
 if _nb is not None:
     _lu = _nb.njit(cache=True, nogil=True)(_lu)
     _lu_solve = _nb.njit(cache=True, nogil=True)(_lu_solve)
-    _joseph_update_c = _nb.njit(cache=True, nogil=True)(_joseph_update)
+    _joseph_update = _nb.njit(cache=True, nogil=True)(_joseph_update)
+    _joseph_update_c = _joseph_update
+    _predict_joseph_c = _nb.njit(cache=True, nogil=True)(_predict_joseph)
 else:  # pragma: no cover
-    _joseph_update_c = None
+    _joseph_update_c = _predict_joseph_c = None
 
 
 @dataclass(frozen=True)
