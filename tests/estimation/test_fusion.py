@@ -258,3 +258,31 @@ def test_fusion_config_names_what_is_wrong():
     # the derived noise must be given to build a filter on its own
     with pytest.raises(ValueError, match="sigma_ft_n"):
         ContactForceFilter(FusionConfig())
+
+
+def test_one_call_predict_update_equals_the_two_steps_bit_for_bit():
+    # the compiled predict + update of _apply against _predict_to and KalmanFilter.update
+    rng = np.random.default_rng(3)
+    zs = rng.normal(size=(400, 3))
+    runs = []
+    for one_call in (True, False):
+        f = ContactForceFilter(_cfg(), t0=0.0)
+        if not one_call:
+            import aerotact.estimation.fusion as fusion_mod
+
+            saved, fusion_mod._predict_joseph_c = fusion_mod._predict_joseph_c, None
+        try:
+            f.start_contact(0.0, 0.1)
+            t = 0.0
+            for i in range(400):
+                t += 1 / 300
+                f.update_ft(t, zs[i])
+                if i % 10 == 5:
+                    f.update_tactile(t - 0.033, t, zs[i] + 0.1)
+                f.update_ft(t, zs[i])  # dt = 0: no prediction
+        finally:
+            if not one_call:
+                fusion_mod._predict_joseph_c = saved
+        runs.append((f.kf.x.copy(), f.kf.P.copy(), f.t, f.late_tactile))
+    (x1, P1, t1, l1), (x2, P2, t2, l2) = runs
+    assert x1.tobytes() == x2.tobytes() and P1.tobytes() == P2.tobytes() and t1 == t2 and l1 == l2 > 0
