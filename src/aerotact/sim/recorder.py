@@ -62,9 +62,15 @@ class Recorder:
 
     def __init__(self, fields: dict[str, int], capacity: int):
         self.fields = {"t": 1, **fields}
-        self._data = {
-            k: np.full((capacity, w) if w > 1 else capacity, np.nan) for k, w in self.fields.items()
-        }
+        # One row-major table, each channel a view of its columns: a row is one write
+        # (``append_row``, the flight recorder's ~3,500 rows a push flight) instead of one per channel.
+        self.width = sum(self.fields.values())
+        self._table = np.full((capacity, self.width), np.nan)
+        self._data = {}
+        a = 0
+        for k, w in self.fields.items():
+            self._data[k] = self._table[:, a : a + w] if w > 1 else self._table[:, a]
+            a += w
         self.n = 0
         self.capacity = capacity
 
@@ -79,9 +85,20 @@ class Recorder:
             d[k][i] = v
         self.n = i + 1
 
+    def append_row(self, row: list) -> None:
+        """Add one row given whole: ``width`` numbers, ``t`` first, then every channel's in
+        the order of ``fields`` (None stands for NaN, as in :meth:`append`)."""
+        i = self.n
+        if i >= self.capacity:
+            raise IndexError(f"recorder is full ({self.capacity} rows)")
+        if len(row) != self.width:
+            raise ValueError(f"a row has {self.width} numbers, got {len(row)}")
+        self._table[i] = row
+        self.n = i + 1
+
     def arrays(self) -> dict[str, np.ndarray]:
-        """The recorded channels, trimmed to the rows written."""
-        return {k: v[: self.n] for k, v in self._data.items()}
+        """The recorded channels, trimmed to the rows written (contiguous copies)."""
+        return {k: v[: self.n].copy() for k, v in self._data.items()}
 
 
 def _push_of(F_E: np.ndarray, push: float):
@@ -129,6 +146,15 @@ class FlightRecorder:
     def record(self, t: float, truth, tel) -> None:
         """One row at a record tick: plant truth and the stack's latest telemetry."""
         s, sp = truth.state, tel.setpoint
+        try:
+            row = self._row(t, truth, tel)
+        except (AttributeError, TypeError):  # a value that is no array or number: channel by channel
+            row = None
+        if row is not None and len(row) == self.rec.width:
+            self.rec.append_row(row)
+            if self.log is not None:
+                self._log_tick(t, truth, tel)
+            return
         row = dict(p=s.p, p_ref=sp.p, p_est=tel.state.p, v=s.v, rpy=R_to_rpy(s.R), rpy_ref=R_to_rpy(sp.R),
                    att_err=rotation_angle(s.R, sp.R), omega=s.omega, tau_cmd=tel.tau_prime,
                    thrust_cmd=tel.thrusts, rotor_speed=truth.rotor_speed, saturated=float(tel.saturated))
@@ -140,6 +166,19 @@ class FlightRecorder:
         self.rec.append(t, **row)
         if self.log is not None:
             self._log_tick(t, truth, tel)
+
+    def _row(self, t: float, truth, tel) -> list:
+        """The channels of :meth:`record` as one flat row of Python floats (the same numbers:
+        float64 and Python floats convert exactly), in the recorder's field order."""
+        s, sp = truth.state, tel.setpoint
+        row = [t, *s.p.tolist(), *sp.p.tolist(), *tel.state.p.tolist(), *s.v.tolist(), *R_to_rpy(s.R).tolist(),
+               *R_to_rpy(sp.R).tolist(), rotation_angle(s.R, sp.R), *s.omega.tolist(), *tel.tau_prime.tolist(),
+               *tel.thrusts.tolist(), *truth.rotor_speed.tolist(), float(tel.saturated)]
+        if self.contact:
+            row += [float(tel.phase), tel.lam, float(tel.in_contact), truth.push_n, tel.push_ft, tel.push_tac,
+                    tel.push_fused, tel.push_used, tel.u, truth.shear_n, tel.bias_tac, tel.bias_ft,
+                    truth.wall_gap_m, truth.push_peak_n]
+        return row
 
     def _log_tick(self, t: float, truth, tel) -> None:
         """One record tick into the flight log (true pose, setpoint, every force, the mode)."""
