@@ -76,6 +76,9 @@ class World:
         # each attribute access builds a new array object
         self._ctrl = self.data.ctrl
         self._sensordata = self.data.sensordata
+        f, t = self._ft_force_adr, self._ft_torque_adr
+        self._ft_force_view = self._sensordata[f : f + 3]
+        self._ft_torque_view = self._sensordata[t : t + 3]
         self._vel6 = np.zeros(6)
         self._surface: WallSurface | None = None
         if spawn_R is not None:
@@ -193,9 +196,7 @@ class World:
         """:meth:`base_wrench` as (time [s], force (3,), torque (3,)) views of MuJoCo's sensor
         buffer, not copied: valid until the next step, for a reader that only reads them (the
         F/T sensor, every physics tick)."""
-        s = self._sensordata
-        f, t = self._ft_force_adr, self._ft_torque_adr
-        return float(self.data.time), s[f : f + 3], s[t : t + 3]
+        return float(self.data.time), self._ft_force_view, self._ft_torque_view
 
     def tip_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Pad apex position in W [m] and ``R_W_E``."""
