@@ -16,7 +16,7 @@ The update runs as one compiled loop (numba, :func:`_joseph_update`) where numba
 fusion filter makes ~18,600 of them a push flight, each some 15 small NumPy calls (~15 us)
 before. Its sums run in plain loop order rather than BLAS's, so ``x`` and ``P`` differ from
 the NumPy formulation (``update_numpy``, kept as the reference) at the rounding level only
-(tests/estimation/test_kalman_kernel.py; docs/performance.md for the flights' statistics).
+(tests/app/bench/test_equivalence.py; docs/performance.md for the flights' statistics).
 The fusion filter's prediction and update run as one call (:func:`_predict_joseph`, the same
 arithmetic: its results are the two steps' bit for bit, tests/estimation/test_fusion.py).
 """
