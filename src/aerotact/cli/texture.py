@@ -116,7 +116,7 @@ def train_texture(
     data: Path = typer.Option(..., "--data", help="Texture dataset: HDF5 file, or an ImageFolder tree of real frames."),
     out: Path = typer.Option(..., "--out", help="Model file to write (.pt); the ONNX export goes beside it."),
     force: bool = ForceOpt,
-    preset: str = typer.Option("paper", "--preset", help="paper (120x160, 3 epochs: 99.5 % on the 3,000-per-class set) | quick (64x80, 14 epochs)."),
+    preset: str = typer.Option("paper", "--preset", help="paper (120x160, 3 epochs: 99.8 % on the 3,000-per-class set, docs/texture.md) | quick (64x80, 14 epochs)."),
     epochs: Optional[int] = typer.Option(None, "--epochs", help="Default: from the preset."),
     input_size: Optional[str] = typer.Option(None, "--input-size", help="H x W, e.g. 240x320, 120x160, 96x128."),
     batch_size: int = typer.Option(32, "--batch-size"),

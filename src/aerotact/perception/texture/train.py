@@ -66,7 +66,7 @@ class FrameSource(Protocol):
 
 
 # Training presets (``aerotact train texture --preset``): ``paper`` for the 3,000-per-class
-# set (99.5 % test accuracy), ``quick`` for the demo's 200-per-class set (about 96 %).
+# set (99.8 % test accuracy on the referenced input), ``quick`` for the demo's 200-per-class set (about 96 %).
 TRAIN_PRESETS = {
     "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3},
     "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
@@ -83,7 +83,7 @@ class TrainConfig(BlockConfig):
     epochs: int = Field(10, ge=1, description="Passes over the training split (early stopping may end sooner).")
     batch_size: int = Field(32, ge=2, description="[frames] Per optimiser step.")
     lr: float = Field(2e-3, gt=0, description="[1] Peak learning rate of the one-cycle schedule (AdamW); the "
-                      "paper preset's value (99.5 % test accuracy, docs/texture.md).")
+                      "paper preset's value (99.8 % test accuracy, docs/texture.md).")
     weight_decay: float = Field(1e-4, ge=0, description="[1] AdamW weight decay.")
     augment: bool = Field(
         True, description="Augmentation, the same draw on a frame and its reference (they come from one sensor): "
