@@ -15,7 +15,8 @@ then half of it is taken back); a window whose smallest eigenvalue (OpenCV's sca
 pixel of the window, in (Scharr / 1024)^2) is below ``min_eig`` fails. Only the arithmetic
 differs: float64 bilinear interpolation and sums instead of OpenCV's 14-bit fixed-point
 weights and 5 fractional bits of intensity, so a tracked position differs from OpenCV's by
-its rounding (about 0.01 px: ``tests/perception/test_lk.py``). Reads outside an image
+its rounding (0.0015 px at most on the bench's push frames; the test allows 0.01 px:
+``tests/perception/markers/test_lk.py``). Reads outside an image
 reflect about its edge (OpenCV's ``BORDER_REFLECT_101``).
 """
 
@@ -24,18 +25,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-try:  # numba is a dependency; the tracker falls back to OpenCV's LK where it cannot load
-    import numba as _nb
-except Exception:  # noqa: BLE001 - any failure to load numba  # pragma: no cover
-    _nb = None
+from aerotact.jit import AVAILABLE  # where numba does not load, the tracker keeps OpenCV's LK
+from aerotact.jit import njit as _jit
 
 __all__ = ["AVAILABLE", "ReferenceLK", "darkness_map", "frame_range", "track_checks"]
-
-AVAILABLE = _nb is not None
-
-
-def _jit(fn):
-    return _nb.njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else None
 
 
 def _reflect(i, n):  # pragma: no cover - compiled

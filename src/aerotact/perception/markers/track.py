@@ -164,7 +164,7 @@ class MarkerTracker:
         The LK implementation: ``compiled`` (:class:`~aerotact.perception.markers.lk.ReferenceLK`,
         the reference's windows built once; the default where numba loads) or OpenCV's
         ``calcOpticalFlowPyrLK`` (the same method in fixed point, rebuilding the reference's
-        pyramid every frame). They agree to about 0.002 px.
+        pyramid every frame). They agree to 0.0015 px on the bench's push frames.
 
     Raises
     ------

@@ -33,16 +33,8 @@ __all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "
            "contact_shading_gains", "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts",
            "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
 
-try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e.g. a new Python)
-    import numba as _nb
-except Exception:  # noqa: BLE001 - any failure to load numba (missing, or an LLVM/Python mismatch)  # pragma: no cover
-    _nb = None
-
-AVAILABLE = _nb is not None
-
-
-def _jit(fn):
-    return _nb.njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else None
+from aerotact.jit import AVAILABLE
+from aerotact.jit import njit as _jit
 
 
 def _hertz_height_parts(x, y, cx, cy, a, a2, ell):  # pragma: no cover - compiled
