@@ -48,7 +48,8 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from aerotact.configbase import BlockConfig
-from aerotact.estimation.kalman import KalmanFilter, _all_finite, _predict_joseph_c
+from aerotact.estimation.kalman import KalmanFilter, _predict_joseph_c
+from aerotact.smallvec import all_finite
 
 __all__ = ["FusionConfig", "ContactForceFilter", "BIAS_STATES", "TACTILE_NOISE"]
 
@@ -205,7 +206,7 @@ class ContactForceFilter:
         """Fuse an F/T contact-force measurement taken at ``t`` (None or non-finite: skip)."""
         if not self.use_ft:
             return
-        if force_E is None or not _all_finite(np.asarray(force_E, dtype=float)):
+        if force_E is None or not all_finite(np.asarray(force_E, dtype=float)):
             self.skipped["ft"] += 1
             self._predict_to(t)
             return

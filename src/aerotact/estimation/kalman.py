@@ -23,10 +23,11 @@ arithmetic: its results are the two steps' bit for bit, tests/estimation/test_fu
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from aerotact.smallvec import all_finite
 
 __all__ = ["KalmanFilter", "Innovation"]
 
@@ -53,15 +54,6 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if not np.isfinite(x).all():
         return np.linalg.solve(a, b)  # singular (or non-finite input): its error, its message
     return x
-
-
-def _all_finite(a: np.ndarray) -> bool:
-    """``np.isfinite(a).all()`` for a float array; on a few numbers in Python floats (NumPy's
-    two calls cost more than the test itself there: the fusion filter makes ~20,000 updates a
-    push flight)."""
-    if a.size <= 16:
-        return all(map(math.isfinite, a.ravel().tolist()))
-    return bool(np.isfinite(a).all())
 
 
 try:  # numba is a dependency; the NumPy update stands in where it cannot load
@@ -301,7 +293,7 @@ class KalmanFilter:
             z = z.reshape(-1)
         H = np.asarray(H, dtype=float)
         R = np.asarray(R, dtype=float)
-        if not (_all_finite(z) and _all_finite(R)):
+        if not (all_finite(z) and all_finite(R)):
             raise ValueError(f"measurement {z.tolist()} or its covariance is not finite")
         if self.compiled and _joseph_update_c is not None and H.shape == (z.shape[0], self.x.shape[0]) \
                 and R.shape == (z.shape[0], z.shape[0]):

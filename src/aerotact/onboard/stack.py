@@ -44,6 +44,7 @@ from aerotact.onboard.derive import MissionPlan, is_resolved
 from aerotact.onboard.tactile import TactilePipeline
 from aerotact.onboard.supervisor import Supervisor
 from aerotact.onboard.telemetry import TactileResult, Telemetry
+from aerotact.smallvec import all_finite
 from aerotact.types import (
     AttitudeThrustCommand,
     BaseWrench,
@@ -64,13 +65,6 @@ __all__ = ["OnboardStack", "StaleMessageError", "ReferenceMission"]
 
 _NAN3 = np.full(3, np.nan)
 _ZERO6 = np.zeros(6)
-
-
-def _finite3(x: np.ndarray) -> bool:
-    """``np.all(np.isfinite(x))`` for a 3-vector, in Python floats (NumPy's two calls cost
-    some microseconds on three numbers, several times a tick)."""
-    a, b, c = x.tolist()
-    return math.isfinite(a) and math.isfinite(b) and math.isfinite(c)
 
 
 class StaleMessageError(ValueError):
@@ -264,7 +258,7 @@ class OnboardStack:
             in_contact = sup.contact_state(t, self.tactile.in_contact, pushes["ft"], self.mission.force_control)
             # push along the wall normal = - F_c . n (F_c acts on the pad, out of the wall); no
             # measurement yet outside force control reads as no push, inside it is a fault
-            push_used = pushes[source] if _finite3(F_used) else (0.0 if not self.mission.force_control else math.nan)
+            push_used = pushes[source] if all_finite(F_used) else (0.0 if not self.mission.force_control else math.nan)
             if sup.abort_reason and not self.mission.abort_reason:
                 self.mission.abort(t, sup.abort_reason)
         else:
@@ -305,8 +299,8 @@ class OnboardStack:
             return sup
         # the measured contact force on the pad: the F/T's (whatever steers the push: it is the
         # more accurate), the tactile estimate when the F/T is not trusted
-        F_c = self.F_tac_E if "ft" in sup.unhealthy or not _finite3(self.F_ft_E) else self.F_ft_E
-        F_c_B = self.R_B_E @ F_c if _finite3(F_c) else _ZERO6[:3]
+        F_c = self.F_tac_E if "ft" in sup.unhealthy or not all_finite(self.F_ft_E) else self.F_ft_E
+        F_c_B = self.R_B_E @ F_c if all_finite(F_c) else _ZERO6[:3]
         phase = self.mission.phase
         airborne = phase in (Phase.APPROACH, Phase.FORCE, Phase.TRANSIT)
         sup.check(t, ages, innovation, None if imu is None else imu.accel, self._applied_force_B, F_c_B, pushes,

@@ -57,6 +57,7 @@ import numpy as np
 from pydantic import Field
 
 from aerotact.configbase import BlockConfig
+from aerotact.smallvec import norm
 
 __all__ = ["SupervisorConfig", "Supervisor", "SupervisorEvent"]
 
@@ -291,7 +292,7 @@ class Supervisor:
             s0, s1, s2 = self._residual.tolist()
             res = self._residual = np.array([s0 + alpha * (m * a0 - c0 - f0 - s0), s1 + alpha * (m * a1 - c1 - f1 - s1),
                                              s2 + alpha * (m * a2 - c2 - f2 - s2)])
-            mag = math.sqrt(float(res.dot(res)))  # np.linalg.norm's formula for a real vector
+            mag = norm(res)
             self.residual_peak_n = max(self.residual_peak_n, mag)
             if mag > c.residual_max_n and "vehicle" not in self.unhealthy:
                 self._fault(t, "vehicle", f"{mag:.1f} N on the vehicle that rotors and contact do not explain "

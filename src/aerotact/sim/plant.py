@@ -46,6 +46,7 @@ from aerotact.sensors.mocap import MotionCapture
 from aerotact.sim.disturbances import Wind
 from aerotact.sim.faults import FaultInjector
 from aerotact.sim.realism import PlantRealism, rod_bending
+from aerotact.smallvec import norm
 from aerotact.types import (
     AttitudeThrustCommand,
     BaseWrench,
@@ -306,8 +307,7 @@ class SimPlant:
         if tc is not None and tc.other == "wall":
             n_t = (state.R @ self.vehicle.R_B_E).T @ self.n_W
             push = -float(tc.force_E @ n_t)
-            d = tc.force_E - (tc.force_E @ n_t) * n_t
-            shear = math.sqrt(float(d.dot(d)))  # np.linalg.norm's formula for a real vector
+            shear = norm(tc.force_E - (tc.force_E @ n_t) * n_t)
         else:
             push, shear = 0.0, 0.0
         gap = math.nan
@@ -329,8 +329,7 @@ class SimPlant:
     def crash(self, p_ref: np.ndarray, max_err_m: float, max_tilt_deg: float) -> str:
         """Why the vehicle counts as crashed against the reference ``p_ref`` ("" when it does not)."""
         p, cos_tilt = self.world.position_and_tilt_cos()
-        d = p - p_ref
-        err = math.sqrt(float(d.dot(d)))  # np.linalg.norm's own formula for a real vector, without its checks
+        err = norm(p - p_ref)
         tilt = math.acos(max(-1.0, min(1.0, cos_tilt)))
         if not math.isfinite(err) or err > max_err_m:
             return f"position error {err:.2f} m"
