@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from aerotact.smallvec import floats
+
 __all__ = [
     "cross",
     "hat",
@@ -27,9 +29,9 @@ _I3 = np.eye(3)
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of two 3-vectors (``np.cross`` costs ~40 us on small arrays)."""
-    # (float64 arrays as Python floats: the same products as on NumPy scalars, cheaper)
-    a0, a1, a2 = a.tolist() if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (3,) else a
-    b0, b1, b2 = b.tolist() if type(b) is np.ndarray and b.dtype == np.float64 and b.shape == (3,) else b
+    # in Python floats: the same products as on NumPy scalars, cheaper
+    a0, a1, a2 = floats(a, 3)
+    b0, b1, b2 = floats(b, 3)
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -46,9 +48,9 @@ def vee(S: np.ndarray) -> np.ndarray:
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    # Python floats for a float64 array: the same products as NumPy scalars, at a fraction of
-    # their cost (the physics' attitude is converted several times a tick)
-    w, x, y, z = q.tolist() if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (4,) else q
+    # in Python floats: the same products as on NumPy scalars, at a fraction of their cost (the
+    # physics' attitude is converted several times a tick)
+    w, x, y, z = floats(q, 4)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -106,11 +108,7 @@ def R_to_rpy(R: np.ndarray) -> np.ndarray:
 
 def expm_so3(w: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp([w]_x)`` (Rodrigues) of a rotation vector [rad]."""
-    if type(w) is np.ndarray and w.dtype == np.float64 and w.shape == (3,):
-        x, y, z = w.tolist()  # the same floats as float(w[i]), in one call
-    else:
-        x, y, z = float(w[0]), float(w[1]), float(w[2])
-    return expm_so3_xyz(x, y, z)
+    return expm_so3_xyz(*floats(w, 3))
 
 
 def expm_so3_xyz(x: float, y: float, z: float) -> np.ndarray:

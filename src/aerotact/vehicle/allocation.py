@@ -28,6 +28,7 @@ import math
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from aerotact.smallvec import min_max
 from aerotact.types import AllocationResult
 from aerotact.vehicle.params import VehicleModel
 
@@ -74,11 +75,7 @@ class Allocator:
         if not math.isfinite(float(w.sum())):  # NaN and inf propagate through the sum
             raise ValueError(f"wrench must be finite, got {w.tolist()}")
         f = self.B_inv @ w
-        fl = f.tolist()
-        if math.isfinite(sum(fl)):  # no NaN or inf: Python's min and max are NumPy's
-            f_lo, f_hi = min(fl), max(fl)
-        else:
-            f_lo, f_hi = float(f.min()), float(f.max())
+        f_lo, f_hi = min_max(f)
         if f_lo >= self.f_min - _EPS and f_hi <= self.f_max + _EPS:
             if f_lo < self.f_min or f_hi > self.f_max:  # rounding only
                 f = np.minimum(np.maximum(f, self.f_min), self.f_max)

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from aerotact.smallvec import min_max
 from aerotact.vehicle.params import VehicleModel
 
 __all__ = ["MotorModel"]
@@ -54,11 +55,7 @@ class MotorModel:
             raise ValueError(f"thrusts must be a finite array of shape {self.omega.shape}, got {T}")
         w = np.sqrt(np.maximum(T, 0.0) / self.k_f)
         tol = 1e-6 * self.omega_max
-        wl = w.tolist()
-        if math.isfinite(sum(wl)):  # (T is finite: the check above) Python's min and max are NumPy's
-            w_lo, w_hi, T_lo = min(wl), max(wl), min(T.tolist())
-        else:
-            w_lo, w_hi, T_lo = float(w.min()), float(w.max()), T.min()
+        (w_lo, w_hi), (T_lo, _) = min_max(w), min_max(T)
         if T_lo < -1e-9 or w_lo < self.omega_min - tol or w_hi > self.omega_max + tol:
             raise ValueError(
                 f"thrusts {np.round(T, 4).tolist()} N need rotor speeds outside "
