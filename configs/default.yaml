@@ -175,6 +175,7 @@ onboard:
       enter: 0.7  # p_contact to start a contact (docs/texture.md).
       leave: 0.3  # p_contact to end it.
       dwell_s: 0.1  # 0.1 s: 4 frames at 30 Hz.
+    threaded: true  # Run the network on a thread of its own, one frame behind (perception.texture.TextureWorker): the same estimates bit for bit, each ready one frame (33 ms) after its frame; a frame's inference (9-18 ms) then no longer stalls the controller tick that receives it.
   ft:
     retare: true  # Re-tare on the free flight before each contact, for every force source that uses the F/T (what a practitioner does before touching anything); false: only the tare before take-off, as a sensor left alone drifts.
     window_s: 1.0  # Free flight averaged for the tare [s].

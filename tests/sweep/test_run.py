@@ -148,3 +148,21 @@ def test_a_tiny_push_sweep_pairs_the_sources(tmp_path):
     assert [r["onboard.force_source"] for r in rows] == ["ft", "fused"]
     assert all(math.isfinite(r["force_rmse_n"]) and r["force_rmse_n"] < 2.0 and not r["aborted"] for r in rows)
     assert "| force_rmse_n | fused - ft | 1 |" in (tmp_path / "out" / "summary.md").read_text()
+
+
+def test_a_texture_model_is_read_and_checked_once(tmp_path):
+    """The sweep loads a texture model as the stack does (it imported the loader from a module
+    that has none, so every texture-tour sweep failed)."""
+    import hashlib
+
+    from aerotact.perception.texture import TextureClassifier, build_resnet18
+    from aerotact.sweep.run import _read_models
+
+    p = tmp_path / "tex.pt"
+    TextureClassifier(build_resnet18(), input_size=(32, 40)).save(p)
+    shared, sums = _read_models({"texture": str(p)})
+    assert sums["texture"] == hashlib.sha256(p.read_bytes()).hexdigest() == shared["texture"]["sha256"]
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(Exception, match="bad.pt"):
+        _read_models({"texture": str(bad)})

@@ -205,6 +205,10 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     plant.stop_setpoints()  # the autopilot's failsafe (offboard loss) takes over from here
     if ended == "done":
         plant.link.request_arm(False)
+    try:  # after the vehicle is handed over: the texture recogniser's thread (no texture channel here)
+        stack.finish()
+    except Exception as exc:  # the last frame's network failed: the flight is over, its record stands
+        log.warning("texture recogniser at the end of the flight: %s", exc)
     if log_ is not None:
         for f in plant.faults:
             log_.event(max(f.t, 0.0), f"hardware fault ({f.stream}, {f.kind}): {f.what}", "warning")

@@ -48,6 +48,10 @@ class TextureConfig(BlockConfig):
     memory: float = Field(5.0, gt=0, description="Belief weight of the past (paper: 5).")
     contact: TextureContactConfig = Field(default_factory=TextureContactConfig,
                                           description="The recogniser's own contact state (resets its belief).")
+    threaded: bool = Field(
+        True, description="Run the network on a thread of its own, one frame behind (perception.texture."
+        "TextureWorker): the same estimates bit for bit, each ready one frame (33 ms) after its frame; a frame's "
+        "inference (9-18 ms) then no longer stalls the controller tick that receives it.")
 
 
 class OnboardConfig(BlockConfig):

@@ -106,7 +106,9 @@ class OnboardStack:
     force_estimator : ForceEstimator
         Tactile force model (with ``plan``).
     texture : TextureRecognizer, optional
-        Texture recognition on every frame (with ``plan``; it does not steer the flight).
+        Texture recognition on every frame (with ``plan``; it does not steer the flight). With
+        ``onboard.texture.threaded`` a frame's estimate comes with the next frame's result
+        (``TactileResult.texture``) and the last one from :meth:`finish`.
     """
 
     def __init__(self, config: OnboardConfig, vehicle: VehicleModel, start: PlantStart, *,
@@ -136,7 +138,8 @@ class OnboardStack:
             if start.tactile_reference is None:
                 raise ValueError("a contact mission needs the GelSight's no-contact reference frame (PlantStart)")
             # tactile pipeline: markers -> force, contact, texture
-            self.tactile = TactilePipeline(start.tactile_reference, force_estimator, c.tactile, texture)
+            self.tactile = TactilePipeline(start.tactile_reference, force_estimator, c.tactile, texture,
+                                           threaded=c.texture.threaded)
             # F/T compensation + tare: every source that uses the F/T uses it re-tared against the
             # free flight before each contact (the tactile contact event, the same for all sources)
             self.ft = FtCompensator(*vehicle.rod_assembly(), self.R_B_E)
@@ -395,6 +398,11 @@ class OnboardStack:
     def done(self) -> bool:
         """The mission is over (landed); never for a reference flight."""
         return self.mission.phase == Phase.DONE
+
+    def finish(self) -> list:
+        """At the end of a flight: the texture estimates still in flight (``TextureEstimate``,
+        the last frame's with ``onboard.texture.threaded``), and the recogniser's thread stopped."""
+        return self.tactile.finish() if self.tactile is not None else []
 
     def report(self) -> dict:
         """The mission's account and the blocks' counters, after a flight."""

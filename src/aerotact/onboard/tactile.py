@@ -17,6 +17,7 @@ from aerotact.onboard.config import TactileConfig
 from aerotact.onboard.telemetry import TactileResult
 from aerotact.perception.contact import ContactDetector, marker_signal_px
 from aerotact.perception.markers import MarkerTracker
+from aerotact.perception.texture.runtime import TextureWorker
 from aerotact.types import TactileFrame
 
 __all__ = ["TactilePipeline"]
@@ -35,9 +36,14 @@ class TactilePipeline:
     recognizer : TextureRecognizer, optional
         Run on every frame (it is reset first); a referenced model reads each frame relative to
         ``reference``, the tracker's no-contact frame.
+    threaded : bool
+        Run the recogniser's network on a thread of its own (``TextureWorker``): a result then
+        carries the estimate of the frame before it (its ``t_s`` says which), and
+        :meth:`finish` returns the last frame's.
     """
 
-    def __init__(self, reference: np.ndarray, estimator, config: TactileConfig, recognizer=None):
+    def __init__(self, reference: np.ndarray, estimator, config: TactileConfig, recognizer=None,
+                 threaded: bool = False):
         n_feat = getattr(estimator, "n_features", None)
         if n_feat is not None and n_feat != 2 * config.n_markers:
             raise ValueError(f"the force model takes {n_feat} features ({n_feat // 2} markers); onboard.tactile."
@@ -50,6 +56,7 @@ class TactilePipeline:
             recognizer.reset()
             if getattr(recognizer, "referenced", False):
                 recognizer.set_reference(reference)
+        self.worker = TextureWorker(recognizer) if recognizer is not None and threaded else None
 
     @property
     def in_contact(self) -> bool:
@@ -63,6 +70,9 @@ class TactilePipeline:
     def process(self, frame: TactileFrame) -> tuple[TactileResult, np.ndarray | None]:
         """One frame -> its result and the estimate's per-axis std in S [N] (None when the frame
         is invalid: too few markers tracked)."""
+        # threaded: the previous frame's estimate, and this frame's network started before the
+        # tracking, so that it runs beside it too
+        tex = self.worker.submit(frame.image, frame.t_capture) if self.worker is not None else None
         fld = self.tracker.update(frame.image)
         was = self.detector.in_contact
         self.detector.update(marker_signal_px(fld), frame.t_capture)
@@ -72,6 +82,15 @@ class TactilePipeline:
             pred = self.estimator.predict(fld.feature())
             F_S = pred.force[0].copy()
             std_S = pred.std[0]
-        tex = self.recognizer.update(frame.image, frame.t_capture) if self.recognizer is not None else None
+        if self.worker is None and self.recognizer is not None:
+            tex = self.recognizer.update(frame.image, frame.t_capture)
         started = self.detector.in_contact and not was
         return TactileResult(frame, fld, F_S, tex, self.detector.in_contact, started), std_S
+
+    def finish(self) -> list:
+        """The texture estimates still in flight (the last frame's, threaded; else none), and the
+        worker thread stopped."""
+        if self.worker is None:
+            return []
+        tex = self.worker.close()
+        return [tex] if tex is not None else []

@@ -29,7 +29,9 @@ class TactileResult:
     force_S : (3,) ndarray
         Force estimate in the sensor frame S [N] (NaN for an invalid frame).
     texture : TextureEstimate or None
-        The texture recogniser's output (None without a texture model).
+        The texture recogniser's output (None without a texture model): this frame's, or with
+        ``onboard.texture.threaded`` the frame's before it (its ``t_s``; None on the first
+        frame; the last frame's from ``OnboardStack.finish``).
     in_contact : bool
         The contact detector's state after this frame.
     contact_started : bool

@@ -130,18 +130,27 @@ class FlightRecorder:
         self._phase_seen = None
 
     def tactile(self, results, plant) -> None:
-        """The frames the stack processed this tick, joined with their truth."""
+        """The frames the stack processed this tick, joined with their truth, and the texture
+        estimates that came with them (of these frames, or of the frames before them with a
+        threaded recogniser)."""
         log = self.log
         for r in results:
             frame = r.frame
-            self.frames.add(frame, plant.frame_truth(frame.index), r.force_S, r.texture, r.field)
+            self.frames.add(frame, plant.frame_truth(frame.index), r.force_S, r.field)
             if log is not None:
                 log.tactile_image(frame.t_capture, frame.image)
-                tex = r.texture
-                if tex is not None:
-                    log.texture(frame.t_capture, tex.probs, tex.belief, tex.texture, classes=self.classes)
-                    if tex.event is not None:
-                        log.event(frame.t_capture, f"texture recogniser: {tex.event.kind}")
+            if r.texture is not None:
+                self.texture(r.texture)
+
+    def texture(self, tex) -> None:
+        """One texture estimate (``TextureEstimate``), stamped with its frame's time: the
+        estimates come in frame order, the k-th of the k-th frame."""
+        self.frames.add_texture(tex)
+        log = self.log
+        if log is not None:
+            log.texture(tex.t_s, tex.probs, tex.belief, tex.texture, classes=self.classes)
+            if tex.event is not None:
+                log.event(tex.t_s, f"texture recogniser: {tex.event.kind}")
 
     def record(self, t: float, truth, tel) -> None:
         """One row at a record tick: plant truth and the stack's latest telemetry."""
@@ -199,39 +208,49 @@ class FlightRecorder:
 
 
 class FrameLog:
-    """Per tactile frame: ground truth, the force estimate and the texture recogniser's output."""
+    """Per tactile frame: ground truth, the force estimate and the texture recogniser's output
+    (the k-th estimate is the k-th frame's: :meth:`add_texture` may come a frame after
+    :meth:`add`)."""
 
     def __init__(self, snapshot_every: int = 0) -> None:
         self.rows: dict[str, list] = {k: [] for k in ("t", "truth_texture", "truth_contact", "truth_push_n",
                                                       "force_S", "probs", "belief", "label", "rec_contact")}
         self.every = int(snapshot_every)
         self.snapshots: list[dict] = []
+        self._snapshot_of_frame: dict[int, dict] = {}  # frame row -> its snapshot, until its label comes
 
-    def add(self, frame, truth, F_S: np.ndarray, tex, fld) -> None:
+    def add(self, frame, truth, F_S: np.ndarray, fld) -> None:
         """One frame: the frame, its ``TactileTruth`` (None for a real sensor), the force
-        estimate in S [N], the recogniser's ``TextureEstimate`` (or None) and the ``MarkerField``."""
+        estimate in S [N] and the ``MarkerField``."""
         r, tr = self.rows, truth
         push_n = -float(tr.force_S[2]) if tr is not None else math.nan  # pressing: force_S z < 0
         if self.every and len(r["t"]) % self.every == 0:
             import cv2
 
             ok, jpg = cv2.imencode(".jpg", frame.image[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
-            self.snapshots.append({
+            snap = {
                 "t": frame.t_capture, "jpeg": jpg.tobytes(), "reference_px": fld.reference_px.copy(),
                 "position_px": fld.position_px.copy(), "texture": tr.texture if tr is not None else "",
-                "push_n": push_n,
-                "label": tex.texture if tex is not None else "", "force_S": F_S.copy(),
-            })
+                "push_n": push_n, "label": "", "force_S": F_S.copy(),
+            }
+            self.snapshots.append(snap)
+            self._snapshot_of_frame[len(r["t"])] = snap
         r["t"].append(frame.t_capture)
         r["truth_texture"].append(tr.texture_id if tr is not None else -1)
         r["truth_contact"].append(bool(tr.in_contact) if tr is not None else False)
         r["truth_push_n"].append(push_n)
         r["force_S"].append(F_S)
-        if tex is not None:
-            r["probs"].append(tex.probs)
-            r["belief"].append(tex.belief)
-            r["label"].append(tex.texture_id)
-            r["rec_contact"].append(tex.in_contact)
+
+    def add_texture(self, tex) -> None:
+        """The recogniser's ``TextureEstimate`` of the next frame without one."""
+        r = self.rows
+        snap = self._snapshot_of_frame.pop(len(r["label"]), None)
+        if snap is not None:
+            snap["label"] = tex.texture
+        r["probs"].append(tex.probs)
+        r["belief"].append(tex.belief)
+        r["label"].append(tex.texture_id)
+        r["rec_contact"].append(tex.in_contact)
 
     def arrays(self) -> dict:
         out = {k: np.asarray(v) for k, v in self.rows.items() if len(v)}

@@ -157,26 +157,35 @@ def run_flight(sc: Scenario, cfg: Config, plant: Plant, stack, rec: FlightRecord
     tel = None
     report_every = clock.physics_hz
     t_wall0 = time.perf_counter()
-    for k in range(n_ticks):
-        t = k * dt
-        for msg in plant.sense(k, t):
-            stack.receive(msg)
-        if k % cdiv == 0:
-            plant.apply(stack.step(t))
-            tel = stack.telemetry
-            if tel.frames:
-                rec.tactile(tel.frames, plant)
-            n_ctrl += 1
-            n_sat += tel.saturated
-            crash_reason = plant.crash(tel.setpoint.p, crash_err, crash_tilt)
-            done = done or stack.done
-        if k % rdiv == 0:
-            rec.record(t, plant.truth(), tel)
-        if crash_reason or (done and stop_when_done):
-            break
-        plant.advance()
-        if progress is not None and k % report_every == 0:
-            progress(t, duration_s)
+    try:
+        for k in range(n_ticks):
+            t = k * dt
+            for msg in plant.sense(k, t):
+                stack.receive(msg)
+            if k % cdiv == 0:
+                plant.apply(stack.step(t))
+                tel = stack.telemetry
+                if tel.frames:
+                    rec.tactile(tel.frames, plant)
+                n_ctrl += 1
+                n_sat += tel.saturated
+                crash_reason = plant.crash(tel.setpoint.p, crash_err, crash_tilt)
+                done = done or stack.done
+            if k % rdiv == 0:
+                rec.record(t, plant.truth(), tel)
+            if crash_reason or (done and stop_when_done):
+                break
+            plant.advance()
+            if progress is not None and k % report_every == 0:
+                progress(t, duration_s)
+    except BaseException:
+        try:
+            stack.finish()  # the texture recogniser's thread stops; the flight's own error is raised
+        except Exception:  # a second error of the same broken flight
+            pass
+        raise
+    for tex in stack.finish():  # the last frame's texture estimate (a threaded recogniser)
+        rec.texture(tex)
     wall = time.perf_counter() - t_wall0
     data = rec.rec.arrays()
     sim_s = plant.time

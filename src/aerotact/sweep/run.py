@@ -98,7 +98,7 @@ def _read_models(paths: dict[str, str]) -> tuple[dict, dict]:
         load_force_estimator(paths["force"])
     if "texture" in paths:
         from aerotact.config import Config
-        from aerotact.perception.texture.runtime import load_texture_recognizer
+        from aerotact.onboard.build import load_texture_recognizer
 
         load_texture_recognizer(paths["texture"], Config().onboard.texture)
     return shared, sums
@@ -195,7 +195,7 @@ def fly_task(task: dict, shared: dict) -> dict:
             log.metadata("flight", {"kind": task["flight"], "seed": str(cfg.sim.seed), "config_hash": task["hash"]})
         if task["flight"] == "texture_tour":
             from aerotact.experiments.texture_recognition import run_texture_tour
-            from aerotact.perception.texture.runtime import load_texture_recognizer
+            from aerotact.onboard.build import load_texture_recognizer
 
             tex = load_texture_recognizer(_model_file(shared["texture"]), cfg.onboard.texture)
             summary, r = run_texture_tour(cfg, log=log, estimator=est, texture=tex)

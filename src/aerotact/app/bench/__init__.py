@@ -1,7 +1,8 @@
 """Benchmark harness: every stage's speed and the closed loop's real-time factor.
 
 In:  which groups to run (``GROUPS``: allocation, controller, physics, kf, render, tracking,
-     calibration, force, texture, hover, push, push_texture, push_texture_int8, jit), the
+     calibration, force, texture, hover, push, push_texture, push_texture_int8, push_texture_2c,
+     jit), the
      samples per stage, the CPU
      for the single-core parts, optional trained models.
 Out: one JSON-able dict (:func:`run_bench`)::
@@ -65,6 +66,10 @@ BUDGETS = {
     "push_texture_int8_rtf_one_core": ("flights", "push_texture_int8", "real_time_factor", 5.0, "x real time",
                                        "min"),
     "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
+    # the texture network on its own thread (onboard.texture.threaded) beside the loop: two cores
+    "push_texture_rtf_two_cores": ("flights", "push_texture_2c", "real_time_factor", 5.0, "x real time", "min"),
+    "push_texture_int8_rtf_two_cores": ("flights", "push_texture_int8_2c", "real_time_factor", 5.0, "x real time",
+                                        "min"),
     # the same on the flights' CPU time (sim s / CPU s): what a shared, loaded machine can measure
     "push_rtf_cpu_one_core": ("flights", "push", "real_time_factor_cpu", 10.0, "x real time (CPU)", "min"),
     "push_texture_rtf_cpu_one_core": ("flights", "push_texture", "real_time_factor_cpu", 5.0,

@@ -9,6 +9,7 @@ by ``aerotact bench --only`` to these functions, in run order.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import statistics
 import time
@@ -303,11 +304,12 @@ def bench_hover(fx: Fixtures, ctx: BenchContext) -> None:
     ctx.result["flights"]["hover"] = _flight_entry(rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1)
 
 
-def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = ""):
+def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False):
     from aerotact.config import build_config
     from aerotact.sim import fly
 
-    cfg = build_config({"onboard": {"force_source": "fused", "texture": {"model": texture_model}}, "sim": {"seed": seed}})
+    cfg = build_config({"onboard": {"force_source": "fused", "texture": {"model": texture_model, "threaded": threaded}},
+                        "sim": {"seed": seed}})
     c0 = time.process_time()
     res = fly("push", cfg, estimator=fx.push_estimator)
     res.metrics["cpu_s"] = time.process_time() - c0  # building the plant and stack included
@@ -333,27 +335,62 @@ def bench_push(fx: Fixtures, ctx: BenchContext) -> None:
         mission_done=res.mission.get("phase") == "DONE")
 
 
-def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str) -> None:
+def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_cores: bool = False) -> None:
+    """One core (``ctx.cpu``): the recogniser synchronous (``onboard.texture.threaded`` off), the
+    flight's whole cost on that core, as the budgets were first measured. ``two_cores``: the
+    network on its own thread (the default of the stack), the loop and that thread free to use
+    the two highest CPUs this process may use (every CPU it may use with ``--no-pin``)."""
     models = fx.texture_models((120, 160))
     est = fx.push_estimator
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    where = ctx.cpu
+    if two_cores:
+        if allowed is not None and len(allowed) < 2:
+            ctx.result["notes"][entry] = f"skipped: needs two CPUs, this process may use {allowed}"
+            return
+        where = None if ctx.cpu is None or allowed is None else allowed[-2:]
     rtf, sim, wall, cpus = [], [], [], []
-    with pinned(ctx.cpu):
+    with pinned(None if two_cores else ctx.cpu), _affinity(where if two_cores else None):
         for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight push with texture CNN ({kind}) {r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]))
+            ctx.progress(f"flight push with texture CNN ({kind}{', two cores' if two_cores else ''}) "
+                         f"{r + 1}/{ctx.flight_repeat}")
+            res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]), threaded=two_cores)
             rtf.append(res.metrics["real_time_factor"])
             sim.append(sim_s)
             wall.append(res.wall_s)
             cpus.append(res.metrics["cpu_s"])
     ctx.result["flights"][entry] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name, texture_model=f"{kind}_120x160",
-        estimated=False)
+        rtf, sim, wall, cpus, cpu=where if two_cores else ctx.cpu, threads=1, force_estimator=est.name,
+        texture_model=f"{kind}_120x160", texture_threaded=res.config.onboard.texture.threaded, estimated=False)
+
+
+@contextlib.contextmanager
+def _affinity(cpus):
+    """The calling thread (and the threads it starts) on ``cpus`` (None: as it is)."""
+    if cpus is None:
+        yield
+        return
+    old = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, set(cpus))
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, old)
 
 
 def bench_push_texture(fx: Fixtures, ctx: BenchContext) -> None:
     """The push flight with the texture CNN (paper input 120 x 160, onnxruntime fp32, one
     thread) on every frame (``onboard.texture.model``)."""
     _push_texture(fx, ctx, "onnx", "push_texture")
+
+
+def bench_push_texture_2c(fx: Fixtures, ctx: BenchContext) -> None:
+    """``push_texture`` and ``push_texture_int8`` on two cores (``*_2c``): the texture network
+    on its own thread (``onboard.texture.threaded``, the default) beside the flight loop, each
+    at one BLAS/OpenMP/onnxruntime thread, the OS placing the two on the two CPUs (the CPU-time
+    RTF counts both threads)."""
+    _push_texture(fx, ctx, "onnx", "push_texture_2c", two_cores=True)
+    _push_texture(fx, ctx, "onnx_int8", "push_texture_int8_2c", two_cores=True)
 
 
 def bench_push_texture_int8(fx: Fixtures, ctx: BenchContext) -> None:
@@ -421,5 +458,6 @@ GROUPS: dict[str, Callable[[Fixtures, BenchContext], None]] = {
     "push": bench_push,
     "push_texture": bench_push_texture,
     "push_texture_int8": bench_push_texture_int8,
+    "push_texture_2c": bench_push_texture_2c,
     "jit": bench_jit,
 }

@@ -21,7 +21,8 @@ Modules
               exponential moving average ``s_{k+1} = (5/6) s_k + (1/6) p_k`` of probability vectors;
               contact: ``perception.contact.ContactDetector`` on ``p_contact = 1 - p_none``
               (``TextureContactConfig``), emitting ``ContactEvent`` (``lambda`` = 1 in contact);
-              ``TextureRecognizer``: all of these, frame by frame.
+              ``TextureRecognizer``: all of these, frame by frame; ``TextureWorker``: its network
+              on a thread of its own, one frame behind (the same estimates).
 ``evaluate``  per-frame accuracy and confusion matrix, latency, accuracy on contact sequences.
 
 Importing the package imports neither PyTorch nor onnxruntime: each is imported by the code
@@ -53,6 +54,7 @@ from aerotact.perception.texture.runtime import (
     TemporalBelief,
     TextureEstimate,
     TextureRecognizer,
+    TextureWorker,
     load_model,
 )
 from aerotact.perception.texture.train import TRAIN_PRESETS, FrameSource, TrainConfig, train_classifier
@@ -70,6 +72,7 @@ __all__ = [
     "TemporalBelief",
     "TextureEstimate",
     "TextureRecognizer",
+    "TextureWorker",
     "load_model",
     "parse_input_size",
     "check_frames",

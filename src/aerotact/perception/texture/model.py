@@ -184,7 +184,8 @@ class ReferencedInput:
             raise ValueError(f"model {self.name} reads raw frames (input_mode 'raw'): it cannot use a reference "
                              "frame; give frames alone, or retrain with `aerotact train texture` (referenced input)")
         ref = check_reference(reference, np.empty((1, *self.frame_shape, 3), np.uint8))
-        self._ref_small = resize_frames(ref[None], self.input_size)[0]
+        # a copy: at the input size resize_frames returns its input, which the caller may reuse
+        self._ref_small = resize_frames(ref[None], self.input_size)[0].copy()
 
     def preprocess(self, frames: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
         """Camera frames (H, W, 3) or (N, H, W, 3) uint8 -> network input (N, 3, h, w) float32.

@@ -7,13 +7,16 @@ Out: per frame a :class:`TextureEstimate` (likelihoods ``p_k``, temporal belief 
 :class:`OnnxTextureModel` runs the exported network on onnxruntime (PyTorch is not imported);
 :func:`load_model` also reads a ``.pt`` file (:class:`~aerotact.perception.texture.model.TextureClassifier`,
 eager PyTorch). :class:`TemporalBelief` accumulates the likelihoods during one contact;
-:class:`TextureRecognizer` wires network, contact detector and belief together.
+:class:`TextureRecognizer` wires network, contact detector and belief together;
+:class:`TextureWorker` runs its network on a thread of its own, one frame behind, so that a
+frame's inference overlaps what follows it (the controller's ticks, the simulation).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,11 +27,13 @@ from aerotact.files import header_text, payload_sha256
 from aerotact.perception.texture.model import (
     ReferencedInput,
     TextureClassifier,
+    check_frames,
     check_header,
 )
 from aerotact.types import TEXTURE_CLASSES
 
-__all__ = ["OnnxTextureModel", "load_model", "onnx_sha256", "TemporalBelief", "TextureEstimate", "TextureRecognizer"]
+__all__ = ["OnnxTextureModel", "load_model", "onnx_sha256", "TemporalBelief", "TextureEstimate", "TextureRecognizer",
+           "TextureWorker"]
 
 _ONNX_METADATA_FIELD = 14  # ModelProto.metadata_props (onnx.proto)
 
@@ -334,3 +339,116 @@ class TextureRecognizer:
         tid = int(np.argmax(s))
         return TextureEstimate(t, p, s, self.classes[tid], tid, p_contact, self.detector.in_contact,
                                self.detector.lambda_, ev)
+
+
+class TextureWorker:
+    """A :class:`TextureRecognizer` whose network runs on a thread of its own, one frame behind.
+
+    :meth:`submit` starts a frame's likelihoods on the worker thread and returns the estimate of
+    the frame submitted before it, waiting for it if it is not done; :meth:`collect` returns
+    (and waits for) the last one. The estimates are the recogniser's, bit for bit and in frame
+    order (the belief and the contact state are updated on the caller's thread, in the order
+    of the frames; only the network runs elsewhere): what changes is when an estimate is
+    ready, one frame (33 ms at 30 Hz) after its frame, its ``t_s`` the frame's time. Onboard,
+    a 9-18 ms inference then no longer stalls the 300 Hz controller tick that receives the
+    frame; in the simulation it runs beside the physics (onnxruntime releases the GIL).
+
+    Parameters
+    ----------
+    recognizer : TextureRecognizer
+    """
+
+    def __init__(self, recognizer: TextureRecognizer):
+        self.recognizer = recognizer
+        self._pool: ThreadPoolExecutor | None = None
+        self._inflight: tuple[Future, float | None] | None = None
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        return self.recognizer.classes
+
+    @property
+    def referenced(self) -> bool:
+        return self.recognizer.referenced
+
+    def set_reference(self, reference: np.ndarray) -> None:
+        """As :meth:`TextureRecognizer.set_reference` (after the frame in flight is collected
+        by the next :meth:`submit` or :meth:`collect`; a frame in flight keeps its reference)."""
+        if self._inflight is not None:
+            raise RuntimeError("set_reference with a frame in flight: collect() it first")
+        self.recognizer.set_reference(reference)
+
+    def reset(self) -> None:
+        """Drop the frame in flight (its estimate, or its error, is not wanted) and reset the
+        recogniser."""
+        inflight, self._inflight = self._inflight, None
+        if inflight is not None:
+            inflight[0].exception()  # waits for the thread to finish it; the outcome is dropped
+        self.recognizer.reset()
+
+    def submit(self, frame: np.ndarray, t_s: float | None = None) -> TextureEstimate | None:
+        """Start ``frame`` (H, W, 3) uint8 taken at ``t_s`` [s]; return the previous frame's
+        estimate (None for the first). A frame of another rank, dtype or size than the model's
+        is refused here (``ValueError``, nothing is started); an error of the network itself is
+        raised by the call that collects its frame, naming the frame's time."""
+        rec = self.recognizer
+        f = np.asarray(frame)
+        if f.ndim != 3:
+            raise ValueError(f"submit takes one frame (H, W, 3) uint8, got shape {f.shape}")
+        check_frames(f, getattr(rec.model, "frame_shape", None))
+        prev = self.collect()
+        if rec.referenced and not rec.has_reference:
+            rec.set_reference(f)
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="texture", initializer=_same_thread_limits,
+                                            initargs=_thread_limits())
+        # a copy: the caller may reuse its buffer for the next frame while this one is in flight
+        self._inflight = (self._pool.submit(rec.model.predict_proba, f.copy()), t_s)
+        return prev
+
+    def collect(self) -> TextureEstimate | None:
+        """The estimate of the frame in flight (waiting for its network), None if there is none."""
+        if self._inflight is None:
+            return None
+        fut, t_s = self._inflight
+        self._inflight = None
+        try:
+            p = fut.result()[0]
+        except Exception as exc:
+            if hasattr(exc, "add_note"):  # Python >= 3.11
+                exc.add_note(f"(the texture network on the frame of t = {t_s} s, run on the recogniser's thread)")
+            raise
+        return self.recognizer.update_probs(p, t_s)
+
+    def close(self) -> TextureEstimate | None:
+        """:meth:`collect`, then stop the thread (a later :meth:`submit` starts another)."""
+        try:
+            return self.collect()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
+
+
+def _thread_limits() -> tuple:
+    """The calling thread's BLAS/OpenMP thread counts (threadpoolctl) and PyTorch's, if loaded."""
+    import sys
+
+    from threadpoolctl import threadpool_info
+
+    torch = sys.modules.get("torch")
+    return threadpool_info(), (torch.get_num_threads() if torch is not None else None)
+
+
+def _same_thread_limits(info: list, torch_threads: int | None) -> None:
+    """On the worker thread: the creating thread's limits (threadpoolctl's and OpenMP's apply per
+    thread, and a new thread starts at the libraries' defaults), so that a ``.pt`` network uses
+    the threads the synchronous recogniser would have."""
+    import sys
+
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=info)
+    torch = sys.modules.get("torch")
+    if torch is not None and torch_threads is not None:
+        torch.set_num_threads(torch_threads)
