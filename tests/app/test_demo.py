@@ -119,7 +119,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_logs_readable(demo, tmp_path):
         t0 = time.time()
         while "flights" not in err.read_text() and time.time() - t0 < 120:
             time.sleep(0.2)
-        time.sleep(4.0)
+        # the first flight logs exist (a fixed wait was too short on a loaded machine), then a
+        # little longer so that some have data in them
+        while not list((out / "logs").glob("*.mcap")) and time.time() - t0 < 180:
+            time.sleep(0.2)
+        time.sleep(2.0)
         os.killpg(p.pid, signal.SIGINT)
         rc = p.wait(60)
     assert rc == 130, err.read_text()[-2000:]

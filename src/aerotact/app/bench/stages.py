@@ -308,8 +308,12 @@ def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: b
     from aerotact.config import build_config
     from aerotact.sim import fly
 
-    cfg = build_config({"onboard": {"force_source": "fused", "texture": {"model": texture_model, "threaded": threaded}},
-                        "sim": {"seed": seed}})
+    from aerotact.onboard.config import TextureConfig
+
+    tex = {"model": texture_model}
+    if "threaded" in TextureConfig.model_fields:  # (a tree before it, in benchmarks/ab.py: synchronous)
+        tex["threaded"] = threaded
+    cfg = build_config({"onboard": {"force_source": "fused", "texture": tex}, "sim": {"seed": seed}})
     c0 = time.process_time()
     res = fly("push", cfg, estimator=fx.push_estimator)
     res.metrics["cpu_s"] = time.process_time() - c0  # building the plant and stack included
@@ -361,7 +365,8 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
             cpus.append(res.metrics["cpu_s"])
     ctx.result["flights"][entry] = _flight_entry(
         rtf, sim, wall, cpus, cpu=where if two_cores else ctx.cpu, threads=1, force_estimator=est.name,
-        texture_model=f"{kind}_120x160", texture_threaded=res.config.onboard.texture.threaded, estimated=False)
+        texture_model=f"{kind}_120x160", texture_threaded=getattr(res.config.onboard.texture, "threaded", False),
+        estimated=False)
 
 
 @contextlib.contextmanager
