@@ -216,8 +216,7 @@ class FrameLog:
         self.rows: dict[str, list] = {k: [] for k in ("t", "truth_texture", "truth_contact", "truth_push_n",
                                                       "force_S", "probs", "belief", "label", "rec_contact")}
         self.every = int(snapshot_every)
-        self.snapshots: list[dict] = []
-        self._snapshot_of_frame: dict[int, dict] = {}  # frame row -> its snapshot, until its label comes
+        self.snapshots: list[dict] = []  # of frame rows 0, every, 2 every, ...
 
     def add(self, frame, truth, F_S: np.ndarray, fld) -> None:
         """One frame: the frame, its ``TactileTruth`` (None for a real sensor), the force
@@ -228,13 +227,11 @@ class FrameLog:
             import cv2
 
             ok, jpg = cv2.imencode(".jpg", frame.image[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
-            snap = {
+            self.snapshots.append({
                 "t": frame.t_capture, "jpeg": jpg.tobytes(), "reference_px": fld.reference_px.copy(),
                 "position_px": fld.position_px.copy(), "texture": tr.texture if tr is not None else "",
-                "push_n": push_n, "label": "", "force_S": F_S.copy(),
-            }
-            self.snapshots.append(snap)
-            self._snapshot_of_frame[len(r["t"])] = snap
+                "push_n": push_n, "label": "", "force_S": F_S.copy(),  # label: add_texture's
+            })
         r["t"].append(frame.t_capture)
         r["truth_texture"].append(tr.texture_id if tr is not None else -1)
         r["truth_contact"].append(bool(tr.in_contact) if tr is not None else False)
@@ -244,9 +241,9 @@ class FrameLog:
     def add_texture(self, tex) -> None:
         """The recogniser's ``TextureEstimate`` of the next frame without one."""
         r = self.rows
-        snap = self._snapshot_of_frame.pop(len(r["label"]), None)
-        if snap is not None:
-            snap["label"] = tex.texture
+        k = len(r["label"])  # the frame row it belongs to
+        if self.every and k % self.every == 0:
+            self.snapshots[k // self.every]["label"] = tex.texture
         r["probs"].append(tex.probs)
         r["belief"].append(tex.belief)
         r["label"].append(tex.texture_id)

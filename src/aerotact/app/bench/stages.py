@@ -9,7 +9,6 @@ by ``aerotact bench --only`` to these functions, in run order.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import statistics
 import time
@@ -354,7 +353,7 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
             return
         where = None if ctx.cpu is None or allowed is None else allowed[-2:]
     rtf, sim, wall, cpus = [], [], [], []
-    with pinned(None if two_cores else ctx.cpu), _affinity(where if two_cores else None):
+    with pinned(where):
         for r in range(ctx.flight_repeat):
             ctx.progress(f"flight push with texture CNN ({kind}{', two cores' if two_cores else ''}) "
                          f"{r + 1}/{ctx.flight_repeat}")
@@ -364,23 +363,9 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
             wall.append(res.wall_s)
             cpus.append(res.metrics["cpu_s"])
     ctx.result["flights"][entry] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=where if two_cores else ctx.cpu, threads=1, force_estimator=est.name,
+        rtf, sim, wall, cpus, cpu=where, threads=1, force_estimator=est.name,
         texture_model=f"{kind}_120x160", texture_threaded=getattr(res.config.onboard.texture, "threaded", False),
         estimated=False)
-
-
-@contextlib.contextmanager
-def _affinity(cpus):
-    """The calling thread (and the threads it starts) on ``cpus`` (None: as it is)."""
-    if cpus is None:
-        yield
-        return
-    old = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, set(cpus))
-    try:
-        yield
-    finally:
-        os.sched_setaffinity(0, old)
 
 
 def bench_push_texture(fx: Fixtures, ctx: BenchContext) -> None:

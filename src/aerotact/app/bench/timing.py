@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -151,21 +151,23 @@ def time_side_by_side(
 
 
 @contextmanager
-def pinned(cpu: int | None, threads: int = 1) -> Iterator[None]:
-    """Run the block on one CPU with ``threads`` BLAS/OpenMP/torch threads.
+def pinned(cpu: int | Collection[int] | None, threads: int = 1) -> Iterator[None]:
+    """Run the block on one CPU (or a set of CPUs) with ``threads`` BLAS/OpenMP/torch threads.
 
-    ``cpu`` pins the calling thread (Linux ``sched_setaffinity``; the loops under test are
-    single-threaded Python and the thread pools are limited to ``threads``); None leaves the
-    affinity as it is. Restores the affinity and the thread counts on exit.
+    ``cpu`` pins the calling thread, and the threads it starts (Linux ``sched_setaffinity``; the
+    loops under test are single-threaded Python and the thread pools are limited to
+    ``threads``); None leaves the affinity as it is. Restores the affinity and the thread
+    counts on exit.
     """
     from threadpoolctl import threadpool_limits
 
     old_aff = None
     if cpu is not None and hasattr(os, "sched_setaffinity"):
         old_aff = os.sched_getaffinity(0)
-        if cpu not in old_aff:
+        want = {cpu} if isinstance(cpu, int) else set(cpu)
+        if not want <= old_aff:
             raise ValueError(f"cpu={cpu} is not one this process may use; allowed: {sorted(old_aff)}")
-        os.sched_setaffinity(0, {cpu})
+        os.sched_setaffinity(0, want)
     torch = sys.modules.get("torch")
     old_torch = torch.get_num_threads() if torch is not None else None
     try:
