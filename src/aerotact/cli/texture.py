@@ -129,6 +129,10 @@ def train_texture(
         "(illumination colour and gradient, gain, blur), in [0, 1]; the others get the light one (shift, gain, "
         "noise). Default 0: the variation ranges cost simulated accuracy and did not help on real sensors "
         "(docs/texture.md)."),
+    contrast_min: Optional[float] = typer.Option(
+        None, "--contrast-min", help="Each contact frame's difference to its reference is scaled by U(this, 1), so "
+        "that fainter presses than the simulator's read as contact; in (0, 1], 1: off. Default from the preset "
+        "(paper 0.3, quick 1; docs/texture.md)."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
@@ -164,8 +168,19 @@ def train_texture(
         if variation_fraction is not None and not 0.0 <= variation_fraction <= 1.0:
             raise InputError(f"--variation-fraction {variation_fraction} must lie in [0, 1] (the fraction of "
                              "training frames given the sensor-variation augmentation)")
+        if contrast_min is not None and not 0.0 < contrast_min <= 1.0:
+            raise InputError(f"--contrast-min {contrast_min} must lie in (0, 1] (the smallest gain on a contact "
+                             "frame's difference to its reference; 1: off)")
         if init is not None and not init.is_file():
             raise InputError(f"--init model {str(init)!r} does not exist")
+        if contrast_min is None:
+            # The preset's gain needs a reference: a raw-input training (asked for, or its --init's) goes without.
+            mode = input_mode
+            if init is not None:
+                from aerotact.perception.texture import TextureClassifier
+
+                mode = TextureClassifier.load(init).input_mode
+            contrast_min = p["contrast_min"] if mode == "difference" else 1.0
         kw = {"max_imbalance": max_imbalance} if data.is_dir() else {}
         if classes is not None:
             names = tuple(c.strip() for c in classes.split(",") if c.strip())
@@ -191,6 +206,7 @@ def train_texture(
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
                           resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
                           init_model=str(init) if init else None,
+                          contrast_min=contrast_min,
                           **({} if variation_fraction is None else {"variation_fraction": variation_fraction}))
         tr = ds["train"]
         with _bar(cfg.epochs * len(tr), "train texture") as bar:

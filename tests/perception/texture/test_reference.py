@@ -155,3 +155,62 @@ def test_variation_fraction_selects_which_frames_get_the_sensor_variation_ranges
     outside = {f: float((v > light).mean()) for f, v in ratio.items()}
     # most variation draws leave the light range (0.86 here), about half of them at a fraction 0.5
     assert outside[1.0] > 0.7 and 0.25 < outside[0.5] < 0.6
+
+
+def test_scale_contrast_scales_the_difference_to_the_reference():
+    from aerotact.perception.texture.train import _scale_contrast
+
+    rng = np.random.default_rng(3)
+    ref = rng.integers(60, 200, (1, 12, 16, 3))
+    frame = np.clip(ref + rng.integers(-40, 41, ref.shape), 0, 255)
+    x = np.concatenate([frame, ref], -1).astype(np.uint8).repeat(3, 0)
+    out = _scale_contrast(x, np.array([1.0, 0.5, 0.3]))
+    np.testing.assert_array_equal(out[0], x[0])  # gain 1: untouched
+    np.testing.assert_array_equal(out[..., 3:], x[..., 3:])  # references untouched
+    d = x[0, ..., :3].astype(float) - x[0, ..., 3:]
+    for i, g in ((1, 0.5), (2, 0.3)):
+        np.testing.assert_allclose(out[i, ..., :3].astype(float) - x[i, ..., 3:], g * d, atol=0.5 + 1e-9)
+    assert not np.shares_memory(out, x)
+
+
+def test_contrast_min_scales_the_contact_frames_and_leaves_no_contact_as_it_is(monkeypatch):
+    from aerotact.perception.texture import train as tr_mod
+    from tests.perception.texture.synthetic import SyntheticFrames
+
+    seen = []
+    real = tr_mod._scale_contrast
+
+    def spy(x, gains):
+        seen.append((x.copy(), gains.copy()))
+        return real(x, gains)
+
+    monkeypatch.setattr(tr_mod, "_scale_contrast", spy)
+    src = SyntheticFrames(3, 0)
+    cfg = tr_mod.TrainConfig(input_size=(32, 40), epochs=1, batch_size=7, num_threads=1, contrast_min=0.3)
+    tr_mod.train_classifier(src, SyntheticFrames(1, 1), cfg)
+    x = np.concatenate([b for b, _ in seen])
+    g = np.concatenate([gb for _, gb in seen])
+    assert len(g) == len(src)
+    # the no-contact class is the flat frame: small spread; the textures are stripes
+    flat = x[..., :3].astype(float).std((1, 2, 3)) < 15
+    assert flat.sum() == 3
+    assert (g[flat] == 1.0).all()
+    assert (g[~flat] >= 0.3).all() and (g[~flat] < 1.0).all() and g[~flat].min() < 0.6
+
+    seen.clear()
+    tr_mod.train_classifier(src, SyntheticFrames(1, 1), cfg.model_copy(update={"contrast_min": 1.0}))
+    assert seen == []  # off: not drawn, the augmentation stream as without it
+
+
+def test_contrast_min_needs_the_difference_input_and_a_no_contact_class():
+    from aerotact.perception.texture.train import TrainConfig, train_classifier
+    from tests.perception.texture.synthetic import SyntheticFrames
+
+    tr, va = SyntheticFrames(1, 0), SyntheticFrames(1, 1)
+    with pytest.raises(ValueError, match="contrast_min 0.3.*'raw' has no reference"):
+        train_classifier(tr, va, TrainConfig(input_size=(32, 40), epochs=1, contrast_min=0.3, input_mode="raw"))
+    names = tuple(f"t{i}" for i in range(7))
+    with pytest.raises(ValueError, match="contrast_min 0.3.*no 'none'"):
+        train_classifier(tr, va, TrainConfig(input_size=(32, 40), epochs=1, contrast_min=0.3), classes=names)
+    with pytest.raises(ValueError):
+        TrainConfig(contrast_min=0.0)

@@ -68,8 +68,8 @@ class FrameSource(Protocol):
 # Training presets (``aerotact train texture --preset``): ``paper`` for the 3,000-per-class
 # set (99.8 % test accuracy on the referenced input), ``quick`` for the demo's 200-per-class set (about 96 %).
 TRAIN_PRESETS = {
-    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3},
-    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
+    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3, "contrast_min": 0.3},
+    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3, "contrast_min": 1.0},
 }
 
 
@@ -98,6 +98,12 @@ class TrainConfig(BlockConfig):
         "sensor-variation ranges of `augment`, the rest with the light ones. 0 (light only) keeps the simulated "
         "accuracy on the default sensors' test frames at the quick preset (97.9 %; 94.6 % at 1) and passes the "
         "real-sensor checks (docs/texture.md, 'Simulated accuracy').")
+    contrast_min: float = Field(
+        1.0, gt=0, le=1, description="[1] Each contact frame's difference to its reference is scaled by a gain "
+        "U(contrast_min, 1), drawn per frame, before the other augmentation (frame' = ref + g (frame - ref)), so "
+        "that fainter presses than the simulator's (a stiffer gel, a weaker light) still read as contact; the "
+        "no-contact frames are left as they are. 1: off (the quick preset); the paper preset takes 0.3 "
+        "(docs/texture.md, 'Faint presses'). Needs the difference input.")
     input_mode: Literal["difference", "raw"] = Field(
         "difference", description="'difference': the network reads each frame minus its sensor's no-contact "
         "reference (docs/texture.md, 'Real sensors'); 'raw': the frame alone (format /2 behaviour).")
@@ -165,6 +171,17 @@ def _net_input(xb: np.ndarray, mean, std) -> np.ndarray:
     if xb.shape[-1] == 6:
         return difference_input(xb[..., :3], xb[..., 3:], std)
     return normalise(xb, mean, std)
+
+
+def _scale_contrast(x: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """(N, h, w, 6) uint8 frame + reference, (N,) gains -> the same with each frame replaced by
+    ``ref + g (frame - ref)`` (rounded, clipped to [0, 255]); a gain of 1 leaves a frame as it is."""
+    out = x.copy()
+    for i in np.flatnonzero(gains != 1.0):
+        ref = x[i, ..., 3:].astype(np.float32)
+        f = ref + np.float32(gains[i]) * (x[i, ..., :3].astype(np.float32) - ref)
+        out[i, ..., :3] = np.clip(np.rint(f), 0, 255).astype(np.uint8)
+    return out
 
 
 def _augment(x: np.ndarray, rng: np.random.Generator, variation_fraction: float = 0.0) -> np.ndarray:
@@ -345,9 +362,11 @@ def _save_checkpoint(run: _Run, ckpt: Path, epoch: int, input_size: Sequence[int
 
 
 def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, steps: int, dev: str,
-                 progress: Callable[[int], None] | None, t0: float) -> tuple[float, float, int, bool]:
+                 progress: Callable[[int], None] | None, t0: float,
+                 none_id: int = -1) -> tuple[float, float, int, bool]:
     """One pass over the training frames in a shuffled order, one optimiser and schedule step
-    per batch (a last batch of one frame is skipped: batch norm needs two).
+    per batch (a last batch of one frame is skipped: batch norm needs two). ``none_id``: the
+    no-contact class, whose frames keep their contrast (``cfg.contrast_min``).
 
     Returns
     -------
@@ -371,6 +390,10 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
             continue
         xb = frames.batch(idx)
         if cfg.augment:
+            if cfg.contrast_min < 1.0:
+                # Drawn only when on, so that the batch and augmentation stream is the same as before without it.
+                g = run.rng.uniform(cfg.contrast_min, 1.0, len(idx))
+                xb = _scale_contrast(xb, np.where(y[idx] == none_id, 1.0, g))
             xb = _augment(xb, run.rng, cfg.variation_fraction)
         x = torch.from_numpy(_net_input(xb, run.mean, run.std)).to(dev)
         yb = torch.from_numpy(y[idx]).to(dev)
@@ -446,6 +469,14 @@ def train_classifier(
     init = _init_model(cfg, frame_shape)
     if init is not None:
         cfg = cfg.model_copy(update={"input_size": init.input_size, "input_mode": init.input_mode})
+    if cfg.contrast_min < 1.0 and cfg.augment:
+        if cfg.input_mode != "difference":
+            raise ValueError(f"contrast_min {cfg.contrast_min} scales a frame's difference to its reference; the "
+                             f"input mode {cfg.input_mode!r} has no reference (use 'difference', or contrast_min 1)")
+        if "none" not in classes:
+            raise ValueError(f"contrast_min {cfg.contrast_min} leaves the no-contact class as it is; the classes "
+                             f"{list(classes)} have no 'none' (add it, or contrast_min 1)")
+    none_id = list(classes).index("none") if "none" in classes else -1
     dev = _pick_device(cfg.device)
     torch.set_num_threads(cfg.num_threads)
     torch.manual_seed(cfg.seed)
@@ -470,7 +501,7 @@ def train_classifier(
     bad = 0 if hist["best_epoch"] < 0 else len(hist["epochs"]) - 1 - hist["best_epoch"]
     for epoch in range(run.next_epoch, cfg.epochs):
         te = time.perf_counter()
-        loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0)
+        loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id)
         val_acc = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev)
         rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
                "epoch_s": time.perf_counter() - te, "frames": seen}
