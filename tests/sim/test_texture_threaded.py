@@ -3,6 +3,7 @@ default) records what the synchronous one records, bit for bit: every channel, e
 estimate, the log's texture messages at their frames' times."""
 
 import numpy as np
+import pytest
 import torch
 
 from aerotact.config import build_config
@@ -31,3 +32,26 @@ def test_threaded_recogniser_flies_bit_for_bit(knn, tmp_path):
             np.testing.assert_array_equal(np.asarray(fa[k]), np.asarray(fb[k]), err_msg=k)
     # every frame has its estimate, the last one's from the stack's finish()
     assert len(fb["label"]) == len(fb["t"]) == len(fb["probs"])
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_flight_that_raises_stops_the_recognisers_thread(knn):
+    import threading
+
+    torch.manual_seed(0)
+    clf = TextureClassifier(build_resnet18(), input_size=(32, 40))
+    cfg = build_config(SHORT, {"onboard": {"texture": {"threaded": True}}, "sim": {"duration_s": 2.0}})
+
+    def stop(t, _):
+        if t >= 1.0:  # (called once a simulated second) frames have been submitted (30 Hz): the thread runs
+            assert any(th.name.startswith("texture") for th in threading.enumerate())
+            raise _Stop
+
+    before = {th.ident for th in threading.enumerate()}
+    with pytest.raises(_Stop):
+        fly("push", cfg, estimator=knn, texture=TextureRecognizer(clf, num_threads=1), progress=stop)
+    left = [th.name for th in threading.enumerate() if th.ident not in before]
+    assert left == []

@@ -167,40 +167,47 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     phase_seen = None
     k = 0
     n_max = int(round(t_max / T))
-    while k <= n_max:
-        t = k * T
-        for msg in plant.sense(k, t):
-            try:
-                stack.receive(msg)
-            except StaleMessageError as exc:  # a fault of the stream, not of the flight
-                stale.append((round(t, 6), str(exc)))
-                log.warning("t=%.3f s: %s", t, exc)
-        for stream, what in plant.pop_findings():
-            stack.fault(t, stream, what)
-            if math.isnan(t_finding):
-                t_finding = t
-        cmd = stack.step(t)
-        plant.apply(cmd)
-        tel = stack.telemetry
-        if k % rdiv == 0:
-            _rec_row(rows, t, tel)
-            if log_ is not None:
-                _log_tick(log_, t, tel)
-        elif log_ is not None:
-            _log_frames(log_, tel)
-        if log_ is not None and tel.phase != phase_seen:
-            phase_seen = tel.phase
-            warn = bool(tel.abort_reason) and Phase(tel.phase) == Phase.RETREAT
-            log_.event(t, f"phase {Phase(tel.phase).name}" + (f" ({tel.abort_reason})" if warn else ""),
-                       "warning" if warn else "info")
-        if stack.done:
-            ended = "done"
-            break
-        if math.isfinite(t_finding) and t >= t_finding + handover_s:
-            ended = "handover"
-            break
-        plant.advance()
-        k += 1
+    try:
+        while k <= n_max:
+            t = k * T
+            for msg in plant.sense(k, t):
+                try:
+                    stack.receive(msg)
+                except StaleMessageError as exc:  # a fault of the stream, not of the flight
+                    stale.append((round(t, 6), str(exc)))
+                    log.warning("t=%.3f s: %s", t, exc)
+            for stream, what in plant.pop_findings():
+                stack.fault(t, stream, what)
+                if math.isnan(t_finding):
+                    t_finding = t
+            cmd = stack.step(t)
+            plant.apply(cmd)
+            tel = stack.telemetry
+            if k % rdiv == 0:
+                _rec_row(rows, t, tel)
+                if log_ is not None:
+                    _log_tick(log_, t, tel)
+            elif log_ is not None:
+                _log_frames(log_, tel)
+            if log_ is not None and tel.phase != phase_seen:
+                phase_seen = tel.phase
+                warn = bool(tel.abort_reason) and Phase(tel.phase) == Phase.RETREAT
+                log_.event(t, f"phase {Phase(tel.phase).name}" + (f" ({tel.abort_reason})" if warn else ""),
+                           "warning" if warn else "info")
+            if stack.done:
+                ended = "done"
+                break
+            if math.isfinite(t_finding) and t >= t_finding + handover_s:
+                ended = "handover"
+                break
+            plant.advance()
+            k += 1
+    except BaseException:
+        try:
+            stack.finish()  # the texture recogniser's thread stops; the flight's own error is raised
+        except Exception:  # a second error of the same broken flight
+            pass
+        raise
     wall = time.perf_counter() - wall0
     plant.stop_setpoints()  # the autopilot's failsafe (offboard loss) takes over from here
     if ended == "done":
