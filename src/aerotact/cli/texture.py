@@ -132,7 +132,7 @@ def train_texture(
     contrast_min: Optional[float] = typer.Option(
         None, "--contrast-min", help="Each contact frame's difference to its reference is scaled by U(this, 1), so "
         "that fainter presses than the simulator's read as contact; in (0, 1], 1: off. Default from the preset "
-        "(paper 0.3, quick 1; docs/texture.md)."),
+        "(1 for both: 0.3 made the paper preset miss more real presses, docs/texture.md)."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
