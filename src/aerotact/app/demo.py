@@ -221,7 +221,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     t0 = time.perf_counter()
     preset = TRAIN_PRESETS[profile.texture_preset]
     cfg = TrainConfig(input_size=parse_input_size(preset["input_size"]), epochs=preset["epochs"], lr=preset["lr"],
-                      contrast_min=preset["contrast_min"], seed=0, num_threads=min(2, os.cpu_count() or 1))
+                      seed=0, num_threads=min(2, os.cpu_count() or 1))
     ds = load_dataset(data_path)
     progress.stage("texture_model", cfg.epochs * len(ds["train"]), "frame")
     hist: dict = {}

@@ -131,8 +131,8 @@ def train_texture(
         "(docs/texture.md)."),
     contrast_min: Optional[float] = typer.Option(
         None, "--contrast-min", help="Each contact frame's difference to its reference is scaled by U(this, 1), so "
-        "that fainter presses than the simulator's read as contact; in (0, 1], 1: off. Default from the preset "
-        "(1 for both: 0.3 made the paper preset miss more real presses, docs/texture.md)."),
+        "that fainter presses than the simulator's read as contact; in (0, 1]. Default 1 (off): 0.3 made the paper "
+        "preset miss more real presses, not fewer (docs/texture.md)."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
@@ -173,14 +173,6 @@ def train_texture(
                              "frame's difference to its reference; 1: off)")
         if init is not None and not init.is_file():
             raise InputError(f"--init model {str(init)!r} does not exist")
-        if contrast_min is None:
-            # The preset's gain needs a reference: a raw-input training (asked for, or its --init's) goes without.
-            mode = input_mode
-            if init is not None:
-                from aerotact.perception.texture import TextureClassifier
-
-                mode = TextureClassifier.load(init).input_mode
-            contrast_min = p["contrast_min"] if mode == "difference" else 1.0
         kw = {"max_imbalance": max_imbalance} if data.is_dir() else {}
         if classes is not None:
             names = tuple(c.strip() for c in classes.split(",") if c.strip())
@@ -206,8 +198,8 @@ def train_texture(
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
                           resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
                           init_model=str(init) if init else None,
-                          contrast_min=contrast_min,
-                          **({} if variation_fraction is None else {"variation_fraction": variation_fraction}))
+                          **({} if variation_fraction is None else {"variation_fraction": variation_fraction}),
+                          **({} if contrast_min is None else {"contrast_min": contrast_min}))
         tr = ds["train"]
         with _bar(cfg.epochs * len(tr), "train texture") as bar:
             clf, hist = train_classifier(tr, ds["val"], cfg, ds.classes, ds.frame_shape, progress=bar.update,

@@ -203,10 +203,7 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
             plant.advance()
             k += 1
     except BaseException:
-        try:
-            stack.finish()  # the texture recogniser's thread stops; the flight's own error is raised
-        except Exception:  # a second error of the same broken flight
-            pass
+        stack.abandon()  # the texture recogniser's thread stops; the flight's own error is raised
         raise
     wall = time.perf_counter() - wall0
     plant.stop_setpoints()  # the autopilot's failsafe (offboard loss) takes over from here

@@ -404,6 +404,14 @@ class OnboardStack:
         the last frame's with ``onboard.texture.threaded``), and the recogniser's thread stopped."""
         return self.tactile.finish() if self.tactile is not None else []
 
+    def abandon(self) -> None:
+        """After a flight's own error: :meth:`finish`, its estimates and any error of theirs
+        dropped (a second error of the same broken flight; the flight's is the one to raise)."""
+        try:
+            self.finish()
+        except Exception:
+            pass
+
     def report(self) -> dict:
         """The mission's account and the blocks' counters, after a flight."""
         info = self.mission.describe()

@@ -179,10 +179,7 @@ def run_flight(sc: Scenario, cfg: Config, plant: Plant, stack, rec: FlightRecord
             if progress is not None and k % report_every == 0:
                 progress(t, duration_s)
     except BaseException:
-        try:
-            stack.finish()  # the texture recogniser's thread stops; the flight's own error is raised
-        except Exception:  # a second error of the same broken flight
-            pass
+        stack.abandon()  # the texture recogniser's thread stops; the flight's own error is raised
         raise
     for tex in stack.finish():  # the last frame's texture estimate (a threaded recogniser)
         rec.texture(tex)

@@ -68,8 +68,8 @@ class FrameSource(Protocol):
 # Training presets (``aerotact train texture --preset``): ``paper`` for the 3,000-per-class
 # set (99.8 % test accuracy on the referenced input), ``quick`` for the demo's 200-per-class set (about 96 %).
 TRAIN_PRESETS = {
-    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3, "contrast_min": 1.0},
-    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3, "contrast_min": 1.0},
+    "paper": {"input_size": "120x160", "epochs": 3, "lr": 2e-3},
+    "quick": {"input_size": "64x80", "epochs": 14, "lr": 1e-3},
 }
 
 
@@ -102,8 +102,8 @@ class TrainConfig(BlockConfig):
         1.0, gt=0, le=1, description="[1] Each contact frame's difference to its reference is scaled by a gain "
         "U(contrast_min, 1), drawn per frame, before the other augmentation (frame' = ref + g (frame - ref)), so "
         "that fainter presses than the simulator's (a stiffer gel, a weaker light) still read as contact; the "
-        "no-contact frames are left as they are. 1: off (both presets: at 0.3 the paper preset called fewer real "
-        "presses contact, not more; docs/texture.md, 'Faint presses'). Needs the difference input.")
+        "no-contact frames are left as they are. 1: off (the default, and both presets': at 0.3 the paper preset "
+        "called fewer real presses contact, not more; docs/texture.md, 'Faint presses'). Needs the difference input.")
     input_mode: Literal["difference", "raw"] = Field(
         "difference", description="'difference': the network reads each frame minus its sensor's no-contact "
         "reference (docs/texture.md, 'Real sensors'); 'raw': the frame alone (format /2 behaviour).")
