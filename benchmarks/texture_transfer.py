@@ -59,10 +59,13 @@ def real_checks(net, sensor: str, rng: np.random.Generator) -> dict:
             "marker_cue": markers}
 
 
-def sim_accuracy(net, split) -> float:
-    from aerotact.perception.texture import predict_split
+def sim_accuracy(net, split) -> dict:
+    """Accuracy over the class-labelled frames, and the indenter (contact-only) frames called contact."""
+    from aerotact.perception.texture import classification_metrics, predict_split
 
-    return float((predict_split(net, split).argmax(1) == split.labels).mean())
+    m = classification_metrics(split.labels, predict_split(net, split).argmax(1), net.classes)
+    return {"accuracy": m["accuracy"], "n": m["n"], **({"contact_only": m["contact_only"]} if "contact_only" in m
+                                                        else {})}
 
 
 def agreement(net, n_seq: int) -> dict:
@@ -122,10 +125,13 @@ def main(argv=None) -> None:
                "real": {s: {**real_checks(net, s, rng), "held_out": s == a.holdout} for s in TAXIM_SENSORS}}
         print("real frames done", file=sys.stderr)
         plain = generate_split(a.sim_test_per_class, 0, "test", TextureGenConfig(sensor_variation=False))
-        out["sim"] = {"plain_test_accuracy": sim_accuracy(net, plain), "plain_test_n": len(plain)}
+        out["sim"] = {"plain_test_accuracy": sim_accuracy(net, plain)["accuracy"], "plain_test_n": len(plain)}
         if a.data is not None:
             sp = load_dataset(a.data, ["test"])["test"]
-            out["sim"].update(data_test_accuracy=sim_accuracy(net, sp), data_test_n=len(sp), data=str(a.data))
+            d = sim_accuracy(net, sp)
+            out["sim"].update(data_test_accuracy=d["accuracy"], data_test_n=d["n"], data=str(a.data))
+            if "contact_only" in d:
+                out["sim"]["data_test_contact_only"] = d["contact_only"]
         print("simulated test done", file=sys.stderr)
         if a.sequences > 0:
             out["agreement"] = agreement(net, a.sequences)

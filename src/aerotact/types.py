@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "CONTACT_LABEL",
     "TEXTURE_CLASSES",
     "VehicleState",
     "Setpoint",
@@ -43,6 +44,11 @@ TEXTURE_CLASSES: tuple[str, ...] = (
     "diamond_vinyl",
     "foam_mat",
 )
+
+# Label of a frame that shows contact but none of the classes' textures (an untextured indenter
+# press of the simulated rig): in training it asks only for "not none", p(none) -> 0
+# (perception.texture.train); metrics count it apart from the class-labelled frames.
+CONTACT_LABEL: int = -1
 
 
 @dataclass(frozen=True, slots=True)

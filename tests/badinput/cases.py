@@ -369,6 +369,10 @@ case("dataset-texture-backgrounds-empty-folder", *DT, "--per-class", "2", "--bac
      "--out", "{tmp}/t.h5", needles=("empty_folder", "no images"))
 case("dataset-texture-background-fraction", *DT, "--per-class", "2", "--background-fraction", "1.5",
      "--out", "{tmp}/t.h5", needles=("--background-fraction",))
+case("dataset-texture-indenters-negative", *DT, "--per-class", "2", "--indenters", "-1", "--out", "{tmp}/t.h5",
+     needles=("--indenters", "[0, 10]"))
+case("dataset-texture-indenters-nan", *DT, "--per-class", "2", "--indenters", "nan", "--out", "{tmp}/t.h5",
+     needles=("--indenters",))
 
 # ---------------------------------------------------------------- train texture --init, classify
 TT = ("train", "texture", "--data", "{texture_h5}", "--out", "{tmp}/m.pt")

@@ -56,6 +56,9 @@ def dataset_texture(
         "no-contact PNG/JPEG frames. Leave the sensor you validate on out."),
     background_fraction: float = typer.Option(0.25, "--background-fraction", help="Fraction of frames laid on "
                                               "--backgrounds (docs/texture.md: at 0.5 one held-out sensor failed)."),
+    indenters: float = typer.Option(0.0, "--indenters", help="Untextured ball presses per split, as a multiple of "
+                                    "the frames per class (1: as many as a class), labelled contact-only: training "
+                                    "asks of them 'not none' (docs/texture.md, 'Untextured contact'). 0: none."),
     no_sensor_variation: bool = typer.Option(False, "--no-sensor-variation", help="Every simulated sensor with the "
                                              "default marker layout (no spacing/size/darkness/missing variation)."),
     out: Path = typer.Option(..., "--out", help="HDF5 file to write."),
@@ -64,6 +67,7 @@ def dataset_texture(
 ) -> None:
     """Simulate GelSight frames of the 7 texture classes (train/val/test with disjoint seeds)."""
     from aerotact.datasets.texture import TextureGenConfig, generate_dataset, save_dataset
+    from aerotact.datasets.texture.generate import n_indenters
     from aerotact.limits import MAX_FRAMES_PER_CLASS
 
     try:
@@ -86,15 +90,18 @@ def dataset_texture(
             raise InputError(f"--sensor-seeds {sensor_seeds!r} must be one or more integers >= 0 separated by commas")
         if not (math.isfinite(background_fraction) and 0 <= background_fraction <= 1):
             raise InputError(f"--background-fraction {background_fraction:g} must be a fraction in [0, 1]")
+        if not (math.isfinite(indenters) and 0 <= indenters <= 10):
+            raise InputError(f"--indenters {indenters:g} must be a multiple of the frames per class in [0, 10]")
         bgs = tuple(v.strip() for v in (backgrounds or "").split(",") if v.strip())
         from aerotact.datasets.texture import load_backgrounds
 
         load_backgrounds(bgs)  # a bad source fails here, before any frame is simulated
         cfg = TextureGenConfig(encoding=encoding, sensor_seeds=sensors, n_panels=panels, backgrounds=bgs,
-                               background_fraction=background_fraction, sensor_variation=not no_sensor_variation)
+                               background_fraction=background_fraction, sensor_variation=not no_sensor_variation,
+                               indenters=indenters)
         nv = val_per_class or max(8, per_class // 5)
         nt = test_per_class or max(8, per_class // 5)
-        total = 7 * (per_class + nv + nt)
+        total = sum(7 * n + n_indenters(cfg, n) for n in (per_class, nv, nt))
         t0 = time.perf_counter()
         with _bar(total, "texture dataset") as bar:
             ds = generate_dataset(per_class, seed, nv, nt, config=cfg, progress=bar.update, workers=workers)
@@ -103,7 +110,8 @@ def dataset_texture(
     except (ValueError, InputError) as exc:
         fail(exc)
     wall = time.perf_counter() - t0
-    res = {"out": str(out), "per_class": {k: int(v) for k, v in ds.meta["per_class"].items()}, "seed": seed,
+    res = {"out": str(out), "per_class": {k: int(v) for k, v in ds.meta["per_class"].items()},
+           "indenters": ds.meta["indenters"], "seed": seed,
            "frames": total, "wall_s": wall, "frames_per_s": total / gen_s, "bytes": out.stat().st_size,
            "split_seeds": ds.meta["split_seeds"]}
     if as_json:

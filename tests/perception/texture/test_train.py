@@ -106,3 +106,20 @@ def test_config_is_frozen_validated_and_copied_with_checks():
     with pytest.raises(ConfigError, match="TrainConfig.batch_size"):
         with_fields(cfg, batch_size=1)
     assert cfg.model_dump(mode="json")["input_size"] == [64, 80]
+
+
+def test_early_stopping_counts_only_epochs_past_the_one_cycle_peak(tiny_model):
+    from aerotact.perception.texture.train import _stale_epochs
+
+    def hist(lrs, best):
+        return {"best_epoch": best, "epochs": [{"epoch": i, "lr_end": lr} for i, lr in enumerate(lrs)]}
+
+    peak = 1e-3
+    # epochs 1-3 without gain, the rate still near its peak at the end of 1 and 2: only 3 counts
+    assert _stale_epochs(hist([4e-4, 9e-4, 7e-4, 3e-4], 0), peak) == 1
+    assert _stale_epochs(hist([4e-4, 9e-4, 4e-4, 1e-4], 1), peak) == 2
+    assert _stale_epochs({"best_epoch": -1, "epochs": []}, peak) == 0
+    # records of before lr_end was kept count as they did
+    assert _stale_epochs({"best_epoch": 0, "epochs": [{"epoch": 0}, {"epoch": 1}, {"epoch": 2}]}, peak) == 2
+    _, h, _, _ = tiny_model
+    assert all(0 < e["lr_end"] < 2e-3 for e in h["epochs"])

@@ -22,6 +22,13 @@ residual imprint of 10-50 % of the relief and more blur, 30 %); texture frames a
 ``none``; texture frames are drawn from 1 N up, so the 0.3-1 N transition band (which the
 contact detector's hysteresis covers) is in no split.
 
+**Untextured contact** (``TextureGenConfig.indenters``, 0 by default): after the classes, a
+split can hold indenter presses (``INDENT``, label ``CONTACT_LABEL`` = -1): a ball of radius
+``U(1.5, 8)`` mm pressed ``U(0.2, 1.0)`` mm into the gel (Hertz against the dome), with the
+texture frames' shear, placement, blur, lighting, noise and backgrounds. They show contact that
+is none of the textures, as a real sensor's calibration presses do; training asks of them only
+"not none".
+
 **Splits and seeds**: ``train``, ``val``, ``test`` are drawn from disjoint random streams
 ``(seed, split_code, class_id, index)``; each split has its own panel instances (seeded
 ``(seed, split_code, 7777, class_id, k)``), so forces, placements, panels and noise of the test
@@ -41,7 +48,7 @@ reads it relative to.
 **Storage**: HDF5, ``format`` attribute ``aerotact.texture-dataset/3``; per split a group with
 ``image`` (variable-length uint8: the encoded JPEG or PNG of the RGB frame), ``reference``
 (the same for its no-contact reference), ``label`` (int8,
-index in ``classes``) and the per-frame metadata listed in :data:`META_FIELDS`; file attributes
+index in ``classes``, or -1 for an indenter press) and the per-frame metadata listed in :data:`META_FIELDS`; file attributes
 ``classes`` (JSON), ``frame_shape`` and ``meta`` (JSON: generator config, seeds, package
 version). The root and each split carry a ``sha256`` attribute (``datasets.storage``) over
 their attributes and arrays (every encoded frame, the labels, the metadata), verified when the

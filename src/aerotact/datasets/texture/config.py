@@ -8,7 +8,7 @@ from enum import IntEnum
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from aerotact.configbase import BlockConfig
 
@@ -33,6 +33,8 @@ class FrameKind(IntEnum):
     """``none``: just pulled off, ``F_n < NONE_FORCE_N``, a residual imprint and more blur."""
     PRESS = 3
     """A texture press (label = the texture)."""
+    INDENT = 4
+    """An untextured indenter press (a ball), label ``CONTACT_LABEL``: contact, none of the textures."""
 
 
 # Per-frame metadata of a simulated split: name -> (dtype, shape of one frame's value).
@@ -51,6 +53,7 @@ META_FIELDS = {
     "noise_std": (np.float32, ()),
     "sensor_seed": (np.int32, ()),
     "background": (np.int16, ()),
+    "indenter_radius_mm": (np.float32, ()),
 }
 
 
@@ -106,6 +109,17 @@ class TextureGenConfig(BlockConfig):
     background_fraction: float = Field(0.25, ge=0, le=1, description="[1] Fraction of frames laid on one of "
                                        "`backgrounds` (when given). 0.25: the one share at which both taxim sensors, "
                                        "each held out in turn, pass their checks (docs/texture.md; 0.5 failed one).")
+    indenters: float = Field(
+        0.0, ge=0, le=10, description="[1] Untextured indenter presses (FrameKind.INDENT, label CONTACT_LABEL) per "
+        "split, as a multiple of the frames per class (1: as many as one class). Contact that is none of the "
+        "textures, so that the classifier learns 'the gel is pressed' rather than 'one of six textures' "
+        "(docs/texture.md, 'Untextured contact'). 0: none (the paper's data).")
+    indenter_radius_mm_range: tuple[float, float] = Field(
+        (1.5, 8.0), description="[mm] Ball radius U(lo, hi) of an indenter press; the contact is Hertz between the "
+        "ball and the gel dome (effective radius R_b R / (R_b + R)).")
+    indenter_depth_mm_range: tuple[float, float] = Field(
+        (0.2, 1.0), description="[mm] Indentation U(lo, hi) of an indenter press; its normal force follows from the "
+        "gel's stiffness law at the effective radius (k scaled by sqrt(R_eff / R)).")
     reference_drift: float = Field(0.03, ge=0, lt=1, description="[1] Lighting drift between a frame and its "
                                    "no-contact reference: the frame's gain U(1 - d, 1 + d) times the reference's.")
 
@@ -125,12 +139,13 @@ class TextureGenConfig(BlockConfig):
             raise ValueError(f"gain_range={value} must satisfy 0 < lo <= hi")
         return value
 
-    @field_validator("marker_spacing_px_range", "marker_radius_fraction_range", "marker_darkness_range")
+    @field_validator("marker_spacing_px_range", "marker_radius_fraction_range", "marker_darkness_range",
+                     "indenter_radius_mm_range", "indenter_depth_mm_range")
     @classmethod
-    def _ordered_positive(cls, value: tuple[float, float]) -> tuple[float, float]:
+    def _ordered_positive(cls, value: tuple[float, float], info: ValidationInfo) -> tuple[float, float]:
         lo, hi = value
         if not (0 < lo <= hi):
-            raise ValueError(f"{value} must satisfy 0 < lo <= hi")
+            raise ValueError(f"{info.field_name}={value} must satisfy 0 < lo <= hi")
         return value
 
     @field_validator("none_mix")

@@ -30,7 +30,8 @@ class TextureSplit:
     images : list of 1-D uint8 arrays
         Encoded (JPEG/PNG) RGB frames; :meth:`frame` decodes one.
     labels : (n,) int64
-        Class index in ``classes``.
+        Class index in ``classes``, or ``CONTACT_LABEL`` (-1): contact showing none of the classes
+        (an untextured indenter press).
     meta : dict of str -> ndarray
         Per-frame metadata (:data:`META_FIELDS` for simulated data; may be empty for real data).
     seed : list of int
@@ -71,8 +72,9 @@ class TextureSplit:
         return decode_frame(self.references[i])
 
     def counts(self, n_classes: int = len(TEXTURE_CLASSES)) -> np.ndarray:
-        """Frames per class, (n_classes,) int."""
-        return np.bincount(np.asarray(self.labels, np.int64), minlength=n_classes)
+        """Frames per class, (n_classes,) int (contact-only frames, ``CONTACT_LABEL``, not counted)."""
+        lab = np.asarray(self.labels, np.int64)
+        return np.bincount(lab[lab >= 0], minlength=n_classes)
 
 
 @dataclass

@@ -18,9 +18,12 @@ from aerotact.datasets.texture.dataset import TextureDataset, TextureSplit
 from aerotact.datasets.texture.frames import encode_frame
 from aerotact.datasets.texture.rig import rig_for
 from aerotact.sensors.gelsight.config import GelSightConfig
-from aerotact.types import TEXTURE_CLASSES
+from aerotact.types import CONTACT_LABEL, TEXTURE_CLASSES
 
-__all__ = ["generate_dataset", "generate_split"]
+__all__ = ["generate_dataset", "generate_split", "n_indenters"]
+
+# Random stream of the indenter presses, in the place of a class id: (seed, code, 1000, index).
+_INDENT_STREAM = 1000
 
 
 def _chunk(args):
@@ -28,7 +31,8 @@ def _chunk(args):
     rig = rig_for(cfg, gel, seed, code)
     out = []
     for label, idx in items:
-        rng = np.random.default_rng([int(seed), code, int(label), int(idx)])
+        stream = _INDENT_STREAM if label == CONTACT_LABEL else int(label)
+        rng = np.random.default_rng([int(seed), code, stream, int(idx)])
         s = cfg.sensor_seeds[idx % len(cfg.sensor_seeds)]
         img, ref, meta = rig.sample(int(label), rng, s)
         out.append((encode_frame(img, cfg.encoding, cfg.jpeg_quality), int(label), meta,
@@ -70,7 +74,8 @@ def generate_split(
     Returns
     -------
     TextureSplit
-        Frames ordered class by class.
+        Frames ordered class by class, then ``round(config.indenters * per_class)`` untextured
+        indenter presses (label ``CONTACT_LABEL``; frame i from stream ``(seed, code, 1000, i)``).
     """
     if not isinstance(per_class, (int, np.integer)) or isinstance(per_class, bool) or per_class <= 0:
         raise ValueError(f"per_class must be a positive integer, got {per_class!r}")
@@ -82,6 +87,7 @@ def generate_split(
     gel = gel or GelSightConfig()
     code = SPLIT_CODES[split]
     items = [(c, i) for c in range(len(TEXTURE_CLASSES)) for i in range(per_class)]
+    items += [(CONTACT_LABEL, i) for i in range(n_indenters(cfg, per_class))]
     step = 64
     jobs = [(cfg, gel, int(seed), code, items[lo:lo + step]) for lo in range(0, len(items), step)]
     rows: list = []
@@ -107,6 +113,11 @@ def generate_split(
             for k, (dt, shp) in META_FIELDS.items()}
     return TextureSplit(images=[r[0] for r in rows], labels=np.array([r[1] for r in rows], np.int64),
                         meta=meta, seed=[int(seed), code], references=[r[3] for r in rows])
+
+
+def n_indenters(cfg: TextureGenConfig, per_class: int) -> int:
+    """Indenter presses of a split of ``per_class`` frames per class."""
+    return int(round(cfg.indenters * per_class))
 
 
 def generate_dataset(
@@ -146,6 +157,8 @@ def generate_dataset(
         "seed": int(seed),
         "split_seeds": {k: v.seed for k, v in splits.items()},
         "per_class": {"train": per_class, "val": nv, "test": nt},
+        "indenters": {"train": n_indenters(cfg, per_class), "val": n_indenters(cfg, nv),
+                      "test": n_indenters(cfg, nt)},
         "none_force_n": NONE_FORCE_N,
         "generator": cfg.model_dump(mode="json"),
         "gel": json.loads(gel.model_dump_json()),

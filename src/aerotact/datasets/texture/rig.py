@@ -16,11 +16,11 @@ from aerotact.datasets.texture.config import (
 from aerotact.datasets.texture.frames import motion_blur, photometric
 from aerotact.datasets.texture.real import composite_on_background, load_backgrounds
 from aerotact.sensors.gelsight.config import GelSightConfig
-from aerotact.sensors.gelsight.contact import GelContact
+from aerotact.sensors.gelsight.contact import GelContact, GelContactModel
 from aerotact.sensors.gelsight.markers import MarkerGrid
 from aerotact.sensors.gelsight.sensor import GelSightModel
 from aerotact.sensors.gelsight.textures import make_texture, sample_patch
-from aerotact.types import TEXTURE_CLASSES
+from aerotact.types import CONTACT_LABEL, TEXTURE_CLASSES
 
 __all__ = ["TextureRig", "rig_for"]
 
@@ -58,7 +58,10 @@ class TextureRig:
         return photometric(self.models[sensor_seed].reference_frame(rng), g.astype(np.float32), noise, rng)
 
     def sample(self, label: int, rng: np.random.Generator, sensor_seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
-        """One frame of class ``label`` -> (RGB uint8 frame, its no-contact reference, metadata)."""
+        """One frame of class ``label`` (or ``CONTACT_LABEL``: an untextured indenter press) ->
+        (RGB uint8 frame, its no-contact reference, metadata)."""
+        if label == CONTACT_LABEL:
+            return self.sample_indenter(rng, sensor_seed)
         cfg, gel = self.cfg, self.gel
         mu = gel.friction_coefficient
         if label == 0:
@@ -97,22 +100,70 @@ class TextureRig:
         else:
             fn, shear, tz = 0.0, (0.0, 0.0), 0.0
         image, _ = self.models[sensor_seed].frame(contact, rng)
-        if blur > 0 and kind != FrameKind.FREE:
+        if kind == FrameKind.FREE:
+            blur = 0.0
+        image, reference, blur, bg = self._camera(image, sensor_seed, blur, blur_ang, gain, noise, rng)
+        meta = {
+            "kind": int(kind), "normal_force_n": fn, "shear_force_n": shear, "torque_nm": tz, "centre_mm": centre,
+            "panel_mm": panel_mm, "panel_index": panel_index, "roll_rad": roll, "tilt_rad": tilt,
+            "blur_px": blur, "gain": float(np.mean(gain)), "noise_std": noise, "sensor_seed": int(sensor_seed),
+            "background": bg, "indenter_radius_mm": 0.0,
+        }
+        return image, reference, meta
+
+    def _camera(self, image: np.ndarray, sensor_seed: int, blur: float, blur_ang: float, gain: np.ndarray,
+                noise: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """The camera effects on a rendered frame (motion blur when ``blur`` > 0, lighting gain
+        and noise), its no-contact reference, and the real background it is laid on (a fraction
+        ``background_fraction``) -> (frame, reference, blur [px], background index or -1)."""
+        if blur > 0:
             image = motion_blur(image, blur, blur_ang)
         else:
             blur = 0.0
         image = photometric(image, gain.astype(np.float32), noise, rng)
         reference = self.reference(sensor_seed, gain.astype(np.float32), noise, rng)
         bg = -1
-        if self.backgrounds and rng.random() < cfg.background_fraction:
+        if self.backgrounds and rng.random() < self.cfg.background_fraction:
             bg = int(rng.integers(len(self.backgrounds)))
             image, reference = composite_on_background(image, reference, self.clean_refs[sensor_seed],
                                                        self.backgrounds[bg], rng)
+        return image, reference, blur, bg
+
+    def sample_indenter(self, rng: np.random.Generator, sensor_seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+        """An untextured indenter press (``FrameKind.INDENT``): a ball of radius R_b pressed
+        into the gel to a depth d, both drawn from the config's ranges. Hertz between the ball
+        and the gel dome (radius R): effective radius R_eff = R_b R / (R_b + R), stiffness
+        k sqrt(R_eff / R) (the gel's law F = k d^1.5 is for the dome on a flat); the force
+        F = k_eff d^1.5 follows. Shear, twist, placement, blur, lighting, noise and backgrounds as
+        a texture press; no wall tilt (a ball has no face)."""
+        cfg, gel = self.cfg, self.gel
+        mu = gel.friction_coefficient
+        r_ball = float(rng.uniform(*cfg.indenter_radius_mm_range))
+        depth_mm = float(rng.uniform(*cfg.indenter_depth_mm_range))
+        r_eff = r_ball * gel.gel_radius_mm / (r_ball + gel.gel_radius_mm)
+        k_eff = gel.normal_stiffness_n_per_m1p5 * math.sqrt(r_eff / gel.gel_radius_mm)
+        fn = float(k_eff * (depth_mm * 1e-3) ** 1.5)
+        q = mu * fn * float(rng.uniform(0.0, cfg.max_shear_fraction))
+        ang = float(rng.uniform(-math.pi, math.pi))
+        shear = (q * math.cos(ang), q * math.sin(ang))
+        a_mm = math.sqrt(r_eff * depth_mm)
+        tz = float(rng.uniform(-1 / 3, 1 / 3)) * (3 * math.pi / 16) * mu * fn * a_mm * 1e-3
+        centre = tuple(float(c) for c in rng.uniform(-cfg.centre_range_mm, cfg.centre_range_mm, 2))
+        blur = float(rng.uniform(1.0, cfg.blur_max_px)) if rng.random() < cfg.blur_probability else 0.0
+        blur_ang = float(rng.uniform(-math.pi, math.pi))
+        gain = float(rng.uniform(*cfg.gain_range)) * rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, 3)
+        noise = float(rng.uniform(0.0, cfg.noise_max))
+        # model_copy skips validation: a ball's R_eff may be below the dome range the config allows
+        ball = GelContactModel(gel.model_copy(update={"gel_radius_mm": r_eff, "normal_stiffness_n_per_m1p5": k_eff,
+                                                      "max_force_n": max(gel.max_force_n, fn)}))
+        state = ball.compute(GelContact(normal_force_n=fn, shear_force_n=shear, torque_nm=tz, centre_mm=centre))
+        image, _ = self.models[sensor_seed].frame_of_state(state, rng)
+        image, reference, blur, bg = self._camera(image, sensor_seed, blur, blur_ang, gain, noise, rng)
         meta = {
-            "kind": int(kind), "normal_force_n": fn, "shear_force_n": shear, "torque_nm": tz, "centre_mm": centre,
-            "panel_mm": panel_mm, "panel_index": panel_index, "roll_rad": roll, "tilt_rad": tilt,
+            "kind": int(FrameKind.INDENT), "normal_force_n": fn, "shear_force_n": shear, "torque_nm": tz,
+            "centre_mm": centre, "panel_mm": (0.0, 0.0), "panel_index": -1, "roll_rad": 0.0, "tilt_rad": (0.0, 0.0),
             "blur_px": blur, "gain": float(np.mean(gain)), "noise_std": noise, "sensor_seed": int(sensor_seed),
-            "background": bg,
+            "background": bg, "indenter_radius_mm": r_ball,
         }
         return image, reference, meta
 

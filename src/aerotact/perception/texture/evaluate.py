@@ -15,6 +15,7 @@ import numpy as np
 
 from aerotact.perception.texture.model import check_frames
 from aerotact.perception.texture.runtime import TextureRecognizer
+from aerotact.types import CONTACT_LABEL
 
 __all__ = ["classification_metrics", "plot_confusion", "median_ms_per_frame", "predict_split", "sequence_accuracy"]
 
@@ -35,15 +36,38 @@ def predict_split(model, split, batch_size: int = 64, progress=None) -> np.ndarr
 
 
 def classification_metrics(y_true: np.ndarray, y_pred: np.ndarray, classes: Sequence[str]) -> dict:
-    """Accuracy, per-class accuracy (recall) and the confusion matrix (rows: truth, cols: prediction)."""
+    """Accuracy, per-class accuracy (recall) and the confusion matrix (rows: truth, cols: prediction)
+    over the class-labelled frames; frames labelled ``CONTACT_LABEL`` (contact, none of the
+    textures) are counted apart, under ``contact_only``: how many, and how many the model called
+    something other than ``none``.
+
+    Raises
+    ------
+    ValueError
+        A label or prediction outside the classes (or a contact-only frame without a ``none`` class).
+    """
     y_true, y_pred = np.asarray(y_true, np.int64), np.asarray(y_pred, np.int64)
     n = len(classes)
+    unknown = y_true == CONTACT_LABEL
+    bad = ((y_true < 0) & ~unknown) | (y_true >= n) | (y_pred < 0) | (y_pred >= n)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"frame {i}: label {y_true[i]} / prediction {y_pred[i]} outside the {n} classes "
+                         f"{list(classes)} (labels may also be CONTACT_LABEL {CONTACT_LABEL})")
     cm = np.zeros((n, n), np.int64)
-    np.add.at(cm, (y_true, y_pred), 1)
+    np.add.at(cm, (y_true[~unknown], y_pred[~unknown]), 1)
     rows = cm.sum(1)
     per = {c: (float(cm[i, i] / rows[i]) if rows[i] else None) for i, c in enumerate(classes)}
-    return {"accuracy": float(np.trace(cm) / max(1, cm.sum())), "per_class_accuracy": per,
-            "classes": list(classes), "confusion_matrix": cm.tolist(), "n": int(cm.sum())}
+    out = {"accuracy": float(np.trace(cm) / max(1, cm.sum())), "per_class_accuracy": per,
+           "classes": list(classes), "confusion_matrix": cm.tolist(), "n": int(cm.sum())}
+    if unknown.any():
+        if "none" not in classes:
+            raise ValueError(f"contact-only frames (label {CONTACT_LABEL}) need a 'none' class; the classes are "
+                             f"{list(classes)}")
+        as_contact = int((y_pred[unknown] != list(classes).index("none")).sum())
+        out["contact_only"] = {"n": int(unknown.sum()), "as_contact": as_contact,
+                               "rate": as_contact / int(unknown.sum())}
+    return out
 
 
 def plot_confusion(cm: np.ndarray, classes: Sequence[str], path: str | Path, title: str = "") -> Path:

@@ -44,7 +44,7 @@ from aerotact.perception.texture.model import (
     parse_input_size,
     resize_frames,
 )
-from aerotact.types import TEXTURE_CLASSES
+from aerotact.types import CONTACT_LABEL, TEXTURE_CLASSES
 
 __all__ = ["CHECKPOINT_FORMAT", "FrameSource", "TRAIN_PRESETS", "TrainConfig", "load_checkpoint", "train_classifier"]
 
@@ -112,7 +112,9 @@ class TrainConfig(BlockConfig):
         "normalisation are taken; a different class list gets a new final layer.")
     seed: int = Field(0, ge=0, description="Seeds PyTorch and the NumPy stream of batch order and augmentation.")
     patience: int = Field(3, ge=0, description="[epochs] Early stopping: epochs without a better validation "
-                          "accuracy (0: off).")
+                          "accuracy (0: off), counted only once the one-cycle rate has fallen below half its peak "
+                          "(near the peak the validation accuracy is noisy: the quick preset stopped at its sixth of "
+                          "14 epochs at 77.5 %, the rate still at 76-94 % of its peak; docs/texture.md).")
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="'auto' (CUDA when present, else CPU), 'cpu' or 'cuda'.")
     num_threads: int = Field(2, ge=1, description="CPU threads for PyTorch.")
@@ -230,17 +232,44 @@ def _channel_stats(frames: _Frames, n: int, rng: np.random.Generator) -> tuple[l
     return x.mean(0).tolist(), np.maximum(x.std(0), 1e-3).tolist()
 
 
-def _accuracy(model, frames: _Frames, labels: np.ndarray, mean, std, device, batch: int = 64) -> float:
+def _accuracy(model, frames: _Frames, labels: np.ndarray, mean, std, device, batch: int = 64,
+              none_id: int = -1) -> tuple[float, float | None]:
+    """(accuracy over the class-labelled frames, fraction of the ``CONTACT_LABEL`` frames whose
+    argmax is not ``none_id``, or None when there are none)."""
     import torch
 
     model.eval()
-    correct = 0
+    correct = contact = 0
     with torch.no_grad():
         for lo in range(0, len(labels), batch):
             idx = np.arange(lo, min(len(labels), lo + batch))
             x = torch.from_numpy(_net_input(frames.batch(idx), mean, std)).to(device)
-            correct += int((model(x).argmax(1).cpu().numpy() == labels[idx]).sum())
-    return correct / max(1, len(labels))
+            pred = model(x).argmax(1).cpu().numpy()
+            lab = labels[idx]
+            correct += int((pred == lab).sum())
+            contact += int(((lab == CONTACT_LABEL) & (pred != none_id)).sum())
+    n_contact = int((labels == CONTACT_LABEL).sum())
+    return (correct / max(1, len(labels) - n_contact),
+            contact / n_contact if n_contact else None)
+
+
+def _loss(logits, yb, none_id: int):
+    """Mean training loss of a batch: cross-entropy for the class-labelled frames; for the
+    ``CONTACT_LABEL`` frames (contact, none of the textures) -log(1 - p(none)), i.e. the
+    log-likelihood of "some class other than none", which leaves the split among the textures
+    free. A batch without such frames is the plain cross-entropy (bit for bit as before)."""
+    import torch
+
+    unknown = yb == CONTACT_LABEL
+    if not bool(unknown.any()):
+        return torch.nn.functional.cross_entropy(logits, yb)
+    known = ~unknown
+    total = torch.nn.functional.cross_entropy(logits[known], yb[known], reduction="sum")
+    lu = logits[unknown]
+    keep = torch.ones(lu.shape[1], dtype=torch.bool, device=lu.device)
+    keep[none_id] = False
+    total = total + (torch.logsumexp(lu, 1) - torch.logsumexp(lu[:, keep], 1)).sum()
+    return total / len(yb)
 
 
 @dataclass
@@ -268,9 +297,17 @@ def _check_splits(train: FrameSource, val: FrameSource, classes: Sequence[str]) 
         if len(s) == 0:
             raise ValueError(f"the {name} split is empty")
         lab = np.asarray(s.labels)
-        if lab.min() < 0 or lab.max() >= nc:
-            raise ValueError(f"{name} labels must lie in [0, {nc - 1}] ({list(classes)}), got {lab.min()}..{lab.max()}")
-    counts = np.bincount(np.asarray(train.labels), minlength=nc)
+        if lab.max() >= nc or (lab < 0).any() and (lab[lab < 0] != CONTACT_LABEL).any():
+            raise ValueError(f"{name} labels must lie in [0, {nc - 1}] ({list(classes)}) or be CONTACT_LABEL "
+                             f"{CONTACT_LABEL} (contact, no texture), got {lab.min()}..{lab.max()}")
+        if (lab == CONTACT_LABEL).any() and "none" not in classes:
+            raise ValueError(f"the {name} split has contact-only frames (label {CONTACT_LABEL}), which ask for 'not "
+                             f"none'; the classes {list(classes)} have no 'none'")
+        if (lab == CONTACT_LABEL).all():
+            raise ValueError(f"the {name} split has only contact-only frames (label {CONTACT_LABEL}); it needs "
+                             "class-labelled ones")
+    lab = np.asarray(train.labels)
+    counts = np.bincount(lab[lab >= 0], minlength=nc)
     if (counts == 0).any():
         missing = [c for c, n in zip(classes, counts) if n == 0]
         raise ValueError(f"the train split has no frames of class(es) {missing}")
@@ -399,12 +436,13 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
         yb = torch.from_numpy(y[idx]).to(dev)
         run.opt.zero_grad(set_to_none=True)
         logits = run.model(x)
-        loss = torch.nn.functional.cross_entropy(logits, yb)
+        loss = _loss(logits, yb, none_id)
         loss.backward()
         run.opt.step()
         run.sched.step()
         tot_loss += float(loss.detach()) * len(idx)
-        tot_ok += int((logits.argmax(1) == yb).sum())
+        pred = logits.argmax(1)
+        tot_ok += int(torch.where(yb == CONTACT_LABEL, pred != none_id, pred == yb).sum())
         seen += len(idx)
         if progress is not None:
             progress(len(idx))
@@ -412,6 +450,21 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
             out_of_time = True
             break
     return tot_loss / max(1, seen), tot_ok / max(1, seen), seen, out_of_time
+
+
+# Early stopping counts an epoch without gain only when the rate at its end is below this
+# fraction of the peak (TrainConfig.patience).
+_PATIENCE_LR_FRACTION = 0.5
+
+
+def _stale_epochs(hist: dict, peak_lr: float) -> int:
+    """Epochs since the best one that count towards early stopping: those that ended with the
+    rate below ``_PATIENCE_LR_FRACTION`` of ``peak_lr`` (records without ``lr_end``, from
+    before it was kept, all count)."""
+    if hist["best_epoch"] < 0:
+        return 0
+    later = [e for e in hist["epochs"] if e["epoch"] > hist["best_epoch"]]
+    return sum(1 for e in later if e.get("lr_end", 0.0) < _PATIENCE_LR_FRACTION * peak_lr)
 
 
 def _record_epoch(run: _Run, rec: dict) -> bool:
@@ -498,18 +551,21 @@ def train_classifier(
     hist = run.hist
     t0 = time.perf_counter() - hist["train_s"]
     stopped = "epochs"
-    bad = 0 if hist["best_epoch"] < 0 else len(hist["epochs"]) - 1 - hist["best_epoch"]
     for epoch in range(run.next_epoch, cfg.epochs):
         te = time.perf_counter()
         loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id)
-        val_acc = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev)
+        val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, none_id=none_id)
         rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
-               "epoch_s": time.perf_counter() - te, "frames": seen}
-        bad = 0 if _record_epoch(run, rec) else bad + 1
+               "epoch_s": time.perf_counter() - te, "frames": seen, "lr_end": float(run.opt.param_groups[0]["lr"])}
+        if val_contact is not None:
+            rec["val_contact_only_as_contact"] = val_contact
+        _record_epoch(run, rec)
+        bad = _stale_epochs(hist, cfg.lr)
         hist["train_s"] = time.perf_counter() - t0
         if log is not None:
+            extra = "" if val_contact is None else f", contact-only frames as contact {val_contact:.4f}"
             log(f"epoch {epoch + 1}/{cfg.epochs}: loss {rec['train_loss']:.4f} train acc {rec['train_acc']:.4f} "
-                f"val acc {val_acc:.4f} ({rec['epoch_s']:.0f} s)")
+                f"val acc {val_acc:.4f}{extra} ({rec['epoch_s']:.0f} s)")
         if ckpt is not None:
             _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes)
         if out_of_time:

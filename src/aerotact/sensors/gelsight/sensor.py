@@ -132,7 +132,12 @@ class GelSightModel:
             RGB frame.
         truth : GelTruth
         """
-        state = self.contact_model.compute(contact)
+        return self.frame_of_state(self.contact_model.compute(contact), rng)
+
+    def frame_of_state(self, state: GelState, rng: np.random.Generator | None) -> tuple[np.ndarray, GelTruth]:
+        """:meth:`frame` of a gel state computed elsewhere (e.g. by a contact model of another
+        indenter geometry, ``GelContactModel(config with another gel_radius_mm)``): the same
+        markers, renderer and camera noise."""
         marker_px = displaced_markers_px(self.markers, state, self.config)
         image = self.renderer.render(state, marker_px, rng)
         truth = GelTruth(
