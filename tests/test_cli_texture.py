@@ -99,3 +99,23 @@ def _classify_three_frames(app, runner, model, tmp_path):
     assert abs(json.loads(r.stdout)["per_frame"][2]["p_none"] - p_zero) < 1e-4
     r = runner.invoke(app, ["classify", str(folder), "--model", str(model), "--json", "--out", str(vid)])
     assert r.exit_code == 2 and "--force" in r.output
+
+
+def test_cli_indenter_presses_through_dataset_train_and_eval(tmp_path):
+    app, runner = _app(), CliRunner()
+    data, model = tmp_path / "t.h5", tmp_path / "m.pt"
+    r = runner.invoke(app, ["dataset", "texture", "--per-class", "2", "--val-per-class", "2", "--test-per-class", "2",
+                            "--sensor-seeds", "0", "--panels", "1", "--indenters", "1.5", "--out", str(data),
+                            "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["indenters"] == {"train": 3, "val": 3, "test": 3} and d["frames"] == 3 * (7 * 2 + 3)
+    r = runner.invoke(app, ["train", "texture", "--data", str(data), "--out", str(model), "--epochs", "1",
+                            "--input-size", "32x40", "--batch-size", "8", "--json"])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["eval", "texture", "--model", str(model), "--data", str(data), "--repeat", "2", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["n"] == 14 and d["contact_only"]["n"] == 3 and 0 <= d["contact_only"]["as_contact"] <= 3
+    r = runner.invoke(app, ["eval", "texture", "--model", str(model), "--data", str(data), "--repeat", "2"])
+    assert r.exit_code == 0 and "contact-only (indenter) frames called contact" in r.output

@@ -129,7 +129,8 @@ def train_texture(
     input_size: Optional[str] = typer.Option(None, "--input-size", help="H x W, e.g. 240x320, 120x160, 96x128."),
     batch_size: int = typer.Option(32, "--batch-size"),
     lr: Optional[float] = typer.Option(None, "--lr", help="Peak learning rate (one-cycle); default from the preset."),
-    patience: int = typer.Option(3, "--patience", help="Early stopping on val accuracy (0: off)."),
+    patience: int = typer.Option(3, "--patience", help="Early stopping on val accuracy, counted once the one-cycle "
+                                 "rate is below half its peak (0: off)."),
     seed: int = typer.Option(0, "--seed"),
     no_augment: bool = typer.Option(False, "--no-augment", help="Turn augmentation off."),
     variation_fraction: Optional[float] = typer.Option(
@@ -333,6 +334,9 @@ def eval_texture(
                f"{res['ms_per_frame_median']:.2f} ms/frame ({res['backend']})")
     for c, a in res["per_class_accuracy"].items():
         typer.echo(f"  {c:14s} {a if a is None else round(a, 4)}")
+    if "contact_only" in res:
+        co = res["contact_only"]
+        typer.echo(f"  contact-only (indenter) frames called contact: {co['as_contact']} / {co['n']}")
 
 
 def classify(
