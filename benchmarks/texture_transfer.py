@@ -8,13 +8,16 @@ Prints one JSON object (docs/texture.md, "Real sensors"):
   the clean one; the fraction of its ball presses classed as contact (argmax not ``none``) and
   their p(none); the marker cue (the gels are markerless: the tracker finds no markers);
 - ``sim``: per-frame accuracy on a simulated test split without sensor variation (the
-  simulated accuracy before/after, from the same frames) and on ``--data``'s test split;
+  simulated accuracy before/after, from the same frames) and on ``--data``'s test split (its
+  class-labelled frames; indenter presses, if any, as ``data_test_contact_only``);
 - ``agreement``: frame by frame on simulated contact sequences, the recogniser's contact state
   against the marker-motion contact event of the onboard stack, and where they disagree;
 - ``ms_per_frame_median``: onnxruntime, one thread, reference kept (the in-loop path).
 
+With ``--int8`` all of it is of the int8 model, calibrated as ``aerotact eval texture --int8``.
+
     PYTHONPATH=src python benchmarks/texture_transfer.py --model M.pt --holdout gelsight \
-        [--data D.h5] [--sequences 2] > out.json
+        [--data D.h5] [--sequences 2] [--int8] > out.json
 """
 
 from __future__ import annotations
@@ -102,6 +105,21 @@ def agreement(net, n_seq: int) -> dict:
             "note": "disagreements are (sequence, frame, t_s, which cue says contact, F_n [N])"}
 
 
+def _int8(net, fp32: Path, out: Path, a) -> Path:
+    """The int8 model, calibrated as `aerotact eval texture --int8` does."""
+    from aerotact.datasets.texture import TextureGenConfig, generate_split, load_dataset
+    from aerotact.perception.texture import quantize_onnx
+
+    if a.data is not None:
+        ds = load_dataset(a.data, ["val"])
+        src = ds["val"]
+    else:
+        src = generate_split(a.sim_test_per_class, 0, "test", TextureGenConfig(sensor_variation=False))
+    idx = np.random.default_rng(0).choice(len(src), min(128, len(src)), replace=False)
+    cal = np.stack([src.frame(int(i)) for i in idx])
+    return quantize_onnx(fp32, out, cal, "static", reference=src.reference(int(idx[0])))
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", required=True, type=Path)
@@ -109,6 +127,9 @@ def main(argv=None) -> None:
     ap.add_argument("--data", type=Path, default=None, help="the training dataset (its test split is scored)")
     ap.add_argument("--sequences", type=int, default=2, help="contact sequences per texture for the agreement")
     ap.add_argument("--sim-test-per-class", type=int, default=40)
+    ap.add_argument("--int8", action="store_true", help="score the int8 model instead, calibrated as `aerotact eval "
+                    "texture --int8` does (128 frames of --data's val split, or of the plain test frames, against "
+                    "the first one's reference)")
     a = ap.parse_args(argv)
 
     from aerotact.datasets.texture import TAXIM_SENSORS, TextureGenConfig, generate_split, load_dataset
@@ -119,8 +140,10 @@ def main(argv=None) -> None:
         onnx = Path(tmp) / "m.onnx"
         export_onnx(clf, onnx)
         net = OnnxTextureModel(onnx, num_threads=1)
+        if a.int8:
+            net = OnnxTextureModel(_int8(net, onnx, Path(tmp) / "m_int8.onnx", a), num_threads=1)
         rng = np.random.default_rng(0)
-        out = {"model": str(a.model), "holdout": a.holdout, "input_mode": clf.input_mode,
+        out = {"model": str(a.model), "holdout": a.holdout, "input_mode": clf.input_mode, "int8": a.int8,
                "input_size": list(clf.input_size),
                "real": {s: {**real_checks(net, s, rng), "held_out": s == a.holdout} for s in TAXIM_SENSORS}}
         print("real frames done", file=sys.stderr)
