@@ -1,7 +1,8 @@
 """Seeded training of the texture classifier.
 
 In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint8, each with the
-     no-contact reference of its sensor, and labels).
+     no-contact reference of its sensor, and labels: class indices, or ``CONTACT_LABEL`` for
+     contact that is none of the classes, which is trained towards "not none" alone).
 Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the weights of the
      best validation epoch, and the training history.
 
