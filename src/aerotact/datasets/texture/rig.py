@@ -63,7 +63,6 @@ class TextureRig:
         if label == CONTACT_LABEL:
             return self.sample_indenter(rng, sensor_seed)
         cfg, gel = self.cfg, self.gel
-        mu = gel.friction_coefficient
         if label == 0:
             kind = _NONE_KINDS[int(rng.choice(len(_NONE_KINDS), p=np.asarray(cfg.none_mix)))]
         else:
@@ -74,11 +73,8 @@ class TextureRig:
         else:
             fn = float(rng.uniform(0.0, NONE_FORCE_N))
         shear_frac = cfg.max_shear_fraction if kind == FrameKind.PRESS else 0.3
-        q = mu * fn * float(rng.uniform(0.0, shear_frac))
-        ang = float(rng.uniform(-math.pi, math.pi))
-        shear = (q * math.cos(ang), q * math.sin(ang))
         a_mm = float(gel.contact_radius_m(gel.indentation_m(max(fn, 1e-3)))) * 1e3
-        tz = float(rng.uniform(-1 / 3, 1 / 3)) * (3 * math.pi / 16) * mu * fn * a_mm * 1e-3
+        shear, tz = self._shear_twist(rng, fn, shear_frac, a_mm)
         centre = tuple(float(c) for c in rng.uniform(-cfg.centre_range_mm, cfg.centre_range_mm, 2))
         tilt = np.clip(rng.normal(0.0, cfg.tilt_std_deg, 2), -cfg.tilt_max_deg, cfg.tilt_max_deg)
         tilt = tuple(float(t) for t in np.radians(tilt))
@@ -86,10 +82,7 @@ class TextureRig:
         panel_mm = tuple(float(c) for c in rng.uniform(0.0, TILE_MM, 2))
         roll = float(rng.uniform(-math.pi, math.pi))
         blur_p = cfg.blur_probability if kind != FrameKind.RELEASED else max(0.5, cfg.blur_probability)
-        blur = float(rng.uniform(1.0, cfg.blur_max_px)) if rng.random() < blur_p else 0.0
-        blur_ang = float(rng.uniform(-math.pi, math.pi))
-        gain = float(rng.uniform(*cfg.gain_range)) * rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, 3)
-        noise = float(rng.uniform(0.0, cfg.noise_max))
+        blur, blur_ang, gain, noise = self._camera_draws(rng, blur_p)
         contact = None
         if kind != FrameKind.FREE:
             relief = self.patch(tex_id, panel_index, panel_mm, roll)
@@ -110,6 +103,26 @@ class TextureRig:
             "background": bg, "indenter_radius_mm": 0.0,
         }
         return image, reference, meta
+
+    def _shear_twist(self, rng: np.random.Generator, fn: float, shear_frac: float,
+                     a_mm: float) -> tuple[tuple[float, float], float]:
+        """Shear U(0, shear_frac) mu F_n [N] in a random direction, and a twist [N m] below a
+        third of the gross-slip torque (3 pi / 16) mu F_n a of a contact of radius ``a_mm``."""
+        mu = self.gel.friction_coefficient
+        q = mu * fn * float(rng.uniform(0.0, shear_frac))
+        ang = float(rng.uniform(-math.pi, math.pi))
+        tz = float(rng.uniform(-1 / 3, 1 / 3)) * (3 * math.pi / 16) * mu * fn * a_mm * 1e-3
+        return (q * math.cos(ang), q * math.sin(ang)), tz
+
+    def _camera_draws(self, rng: np.random.Generator, blur_p: float) -> tuple[float, float, np.ndarray, float]:
+        """The camera effects of one frame: motion blur [px] (U(1, max) with probability
+        ``blur_p``, else 0) and its direction [rad], the lighting gain (3,) and the noise std."""
+        cfg = self.cfg
+        blur = float(rng.uniform(1.0, cfg.blur_max_px)) if rng.random() < blur_p else 0.0
+        blur_ang = float(rng.uniform(-math.pi, math.pi))
+        gain = float(rng.uniform(*cfg.gain_range)) * rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, 3)
+        noise = float(rng.uniform(0.0, cfg.noise_max))
+        return blur, blur_ang, gain, noise
 
     def _camera(self, image: np.ndarray, sensor_seed: int, blur: float, blur_ang: float, gain: np.ndarray,
                 noise: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float, int]:
@@ -137,22 +150,14 @@ class TextureRig:
         F = k_eff d^1.5 follows. Shear, twist, placement, blur, lighting, noise and backgrounds as
         a texture press; no wall tilt (a ball has no face)."""
         cfg, gel = self.cfg, self.gel
-        mu = gel.friction_coefficient
         r_ball = float(rng.uniform(*cfg.indenter_radius_mm_range))
         depth_mm = float(rng.uniform(*cfg.indenter_depth_mm_range))
         r_eff = r_ball * gel.gel_radius_mm / (r_ball + gel.gel_radius_mm)
         k_eff = gel.normal_stiffness_n_per_m1p5 * math.sqrt(r_eff / gel.gel_radius_mm)
         fn = float(k_eff * (depth_mm * 1e-3) ** 1.5)
-        q = mu * fn * float(rng.uniform(0.0, cfg.max_shear_fraction))
-        ang = float(rng.uniform(-math.pi, math.pi))
-        shear = (q * math.cos(ang), q * math.sin(ang))
-        a_mm = math.sqrt(r_eff * depth_mm)
-        tz = float(rng.uniform(-1 / 3, 1 / 3)) * (3 * math.pi / 16) * mu * fn * a_mm * 1e-3
+        shear, tz = self._shear_twist(rng, fn, cfg.max_shear_fraction, math.sqrt(r_eff * depth_mm))
         centre = tuple(float(c) for c in rng.uniform(-cfg.centre_range_mm, cfg.centre_range_mm, 2))
-        blur = float(rng.uniform(1.0, cfg.blur_max_px)) if rng.random() < cfg.blur_probability else 0.0
-        blur_ang = float(rng.uniform(-math.pi, math.pi))
-        gain = float(rng.uniform(*cfg.gain_range)) * rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, 3)
-        noise = float(rng.uniform(0.0, cfg.noise_max))
+        blur, blur_ang, gain, noise = self._camera_draws(rng, cfg.blur_probability)
         # model_copy skips validation: a ball's R_eff may be below the dome range the config allows
         ball = GelContactModel(gel.model_copy(update={"gel_radius_mm": r_eff, "normal_stiffness_n_per_m1p5": k_eff,
                                                       "max_force_n": max(gel.max_force_n, fn)}))

@@ -233,25 +233,23 @@ def _channel_stats(frames: _Frames, n: int, rng: np.random.Generator) -> tuple[l
     return x.mean(0).tolist(), np.maximum(x.std(0), 1e-3).tolist()
 
 
-def _accuracy(model, frames: _Frames, labels: np.ndarray, mean, std, device, batch: int = 64,
-              none_id: int = -1) -> tuple[float, float | None]:
-    """(accuracy over the class-labelled frames, fraction of the ``CONTACT_LABEL`` frames whose
-    argmax is not ``none_id``, or None when there are none)."""
+def _accuracy(model, frames: _Frames, labels: np.ndarray, mean, std, device, classes: Sequence[str],
+              batch: int = 64) -> tuple[float, float | None]:
+    """(accuracy over the class-labelled frames, fraction of the ``CONTACT_LABEL`` frames called
+    something other than ``none``, or None when there are none), as ``classification_metrics``."""
     import torch
 
+    from aerotact.perception.texture.evaluate import classification_metrics
+
     model.eval()
-    correct = contact = 0
+    pred = []
     with torch.no_grad():
         for lo in range(0, len(labels), batch):
             idx = np.arange(lo, min(len(labels), lo + batch))
             x = torch.from_numpy(_net_input(frames.batch(idx), mean, std)).to(device)
-            pred = model(x).argmax(1).cpu().numpy()
-            lab = labels[idx]
-            correct += int((pred == lab).sum())
-            contact += int(((lab == CONTACT_LABEL) & (pred != none_id)).sum())
-    n_contact = int((labels == CONTACT_LABEL).sum())
-    return (correct / max(1, len(labels) - n_contact),
-            contact / n_contact if n_contact else None)
+            pred.append(model(x).argmax(1).cpu().numpy())
+    m = classification_metrics(labels, np.concatenate(pred), classes)
+    return m["accuracy"], m["contact_only"]["rate"] if "contact_only" in m else None
 
 
 def _loss(logits, yb, none_id: int):
@@ -555,7 +553,7 @@ def train_classifier(
     for epoch in range(run.next_epoch, cfg.epochs):
         te = time.perf_counter()
         loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id)
-        val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, none_id=none_id)
+        val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, classes)
         rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
                "epoch_s": time.perf_counter() - te, "frames": seen, "lr_end": float(run.opt.param_groups[0]["lr"])}
         if val_contact is not None:
