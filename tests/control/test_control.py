@@ -167,11 +167,24 @@ class _ArrayGeometric:
 
 @pytest.mark.parametrize("kw", [{}, {"pos_int_limit_m_s2": 0.0, "att_int_limit_rad_s2": 0.0},
                                 {"acc_limit_xy_m_s2": 0.2, "acc_limit_z_m_s2": 0.1}])
-def test_geometric_update_on_floats_equals_the_array_expressions_bit_for_bit(kw):
+@pytest.mark.parametrize("compiled", [False, True])
+def test_geometric_update_on_floats_equals_the_array_expressions_bit_for_bit(kw, compiled):
+    """The Python path bit for bit; the compiled one (numba) to the rounding level (its matrix
+    products are sums in index order, not BLAS's)."""
     from aerotact.so3 import expm_so3
 
     ctrl = GeometricController(BODY, MotionControlConfig(**kw), DT)
+    if compiled and not ctrl.compiled:
+        pytest.skip("numba does not load here")
+    ctrl.compiled = compiled
     ref = _ArrayGeometric(ctrl)
+
+    def same(a, b):
+        if compiled:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13)
+            return True
+        return a.tobytes() == b.tobytes()
+
     rng = np.random.default_rng(3)
     for k in range(600):
         s = 0.02 if k % 3 else 1.0  # inside and outside the integrator zone
@@ -182,9 +195,11 @@ def test_geometric_update_on_floats_equals_the_array_expressions_bit_for_bit(kw)
         integrate = k % 7 != 0
         got = ctrl.update(state, sp, integrate)
         want, e_R, a_des = ref.update(state, sp, integrate)
-        assert got.tobytes() == want.tobytes()
-        assert ctrl.e_R.tobytes() == e_R.tobytes() and ctrl.a_des.tobytes() == a_des.tobytes()
-        assert ctrl.int_p.tobytes() == ref.int_p.tobytes() and ctrl.int_R.tobytes() == ref.int_R.tobytes()
+        assert same(got, want)
+        assert same(ctrl.e_R, e_R) and same(ctrl.a_des, a_des)
+        assert same(ctrl.int_p, ref.int_p) and same(ctrl.int_R, ref.int_R)
+        if compiled:  # the reference follows the compiled integrators (their rounding is not carried on)
+            ref.int_p, ref.int_R = ctrl.int_p.copy(), ctrl.int_R.copy()
 
 
 def test_linearize_on_floats_equals_the_numpy_scalar_expressions():

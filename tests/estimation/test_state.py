@@ -83,7 +83,8 @@ def test_attitude_correction_pulls_towards_mocap():
 
 def test_scalar_filter_equals_its_array_formulation_bit_for_bit():
     """predict and correct work in Python floats; the array expressions they stand for give
-    the same bits (issue 18)."""
+    the same bits (issue 18). The compiled prediction (numba, on by default) is compared with
+    this path in tests/app/bench/test_equivalence.py."""
     from aerotact.so3 import vee
     from aerotact.types import MocapSample
 
@@ -91,6 +92,7 @@ def test_scalar_filter_equals_its_array_formulation_bit_for_bit():
     dt, r, k_att = 1 / 300, max(2e-4, 1e-5) ** 2, 0.2
     tr = VehicleState(0.0, rng.normal(0, 1, 3), rpy_to_R(0.1, -0.2, 0.3), rng.normal(0, 1, 3), np.zeros(3))
     est = StateEstimator(EstimatorConfig(attitude_gain=k_att), dt, 2e-4, G, tr)
+    est.compiled = False
     p, v, R, P = tr.p.copy(), tr.v.copy(), tr.R.copy(), np.array([[1e-4, 0.0], [0.0, 1e-2]])
     Q, g = est._Q, np.array([0.0, 0.0, -G])
     hist = []

@@ -22,6 +22,7 @@ import math
 import numpy as np
 from pydantic import Field
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.control.dynamics import RigidBodyModel
 from aerotact.so3 import cross
@@ -105,6 +106,12 @@ class GeometricController:
         self.e_p = np.zeros(3)
         self.e_R = np.zeros(3)
         self.a_des = np.zeros(3)
+        # one compiled call per tick (``_update``) where numba loads; False: the Python path, the
+        # reference (the products with matrices differ at the rounding level: plain-order sums
+        # there, BLAS here)
+        self.compiled = _update_c is not None
+        self._k = np.array([self.model.m, self.dt, self.K_p, self.K_v, self.K_i, self.K_R, self.K_W, self.K_RI,
+                            self._int_zone2, self._int_lim_p, self._int_lim_R, self._a_xy, self._a_z])
 
     def reset(self) -> None:
         """Zero both integrators."""
@@ -128,6 +135,15 @@ class GeometricController:
         integrate : bool
             False freezes the integrators (allocation saturated last tick).
         """
+        if self.compiled:
+            tau, self.e_p, self.e_R, self.a_des = _update_c(
+                state.p, state.v, state.R, state.omega, sp.p, sp.v, sp.a, sp.R, sp.omega, self.int_p, self.int_R,
+                self.model.J, self._k, bool(integrate))
+            return tau
+        return self._update_python(state, sp, integrate)
+
+    def _update_python(self, state: VehicleState, sp: Setpoint, integrate: bool = True) -> np.ndarray:
+        """:meth:`update` in Python floats and NumPy products (the compiled update's reference)."""
         m, J = self.model.m, self.model.J
         R, Om = state.R, state.omega
         dt = self.dt
@@ -144,7 +160,7 @@ class GeometricController:
             # int_p = clip(int_p + e_p dt, -lim, lim)
             lim = self._int_lim_p
             i0, i1, i2 = self.int_p.tolist()
-            self.int_p = np.array([_clip(i0 + ep0 * dt, lim), _clip(i1 + ep1 * dt, lim), _clip(i2 + ep2 * dt, lim)])
+            self.int_p[:] = (_clip(i0 + ep0 * dt, lim), _clip(i1 + ep1 * dt, lim), _clip(i2 + ep2 * dt, lim))
         i0, i1, i2 = self.int_p.tolist()
         # a_fb = -K_p e_p - K_v e_v - K_i int_p
         Kp, Kv, Ki = self.K_p, self.K_v, self.K_i
@@ -179,7 +195,7 @@ class GeometricController:
         if integrate and self.K_RI > 0:
             lim = self._int_lim_R
             j0, j1, j2 = self.int_R.tolist()
-            self.int_R = np.array([_clip(j0 + eR0 * dt, lim), _clip(j1 + eR1 * dt, lim), _clip(j2 + eR2 * dt, lim)])
+            self.int_R[:] = (_clip(j0 + eR0 * dt, lim), _clip(j1 + eR1 * dt, lim), _clip(j2 + eR2 * dt, lim))
         j0, j1, j2 = self.int_R.tolist()
         # W_dot_des = -K_R e_R - K_W e_W - K_RI int_R
         KR, KW, KRI = self.K_R, self.K_W, self.K_RI
@@ -196,3 +212,73 @@ def _clip(x: float, lim: float) -> float:
     lo = -lim
     y = x if (x > lo or x != x) else lo
     return y if (y < lim or y != y) else lim
+
+
+def _update(p, v, R, Om, pd, vd, ad, Rd, Omd, int_p, int_R, J, k, integrate):  # pragma: no cover - compiled
+    """:meth:`GeometricController.update` in one compiled call: ``tau_p`` (6,) and ``e_p``,
+    ``e_R``, ``a_des`` (3,); the integrators ``int_p``, ``int_R`` are advanced in place. ``k``:
+    m, dt, K_p, K_v, K_i, K_R, K_W, K_RI, int_zone^2, the two integral bounds, the xy and z
+    acceleration bounds. The scalar steps are the Python path's; the products with R, R_d and J
+    are sums in index order."""
+    m, dt, Kp, Kv, Ki, KR, KW, KRI = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
+    zone2, lim_p, lim_R, a_xy, a_z = k[8], k[9], k[10], k[11], k[12]
+    e_p = np.empty(3)
+    ev = np.empty(3)
+    for i in range(3):
+        e_p[i] = p[i] - pd[i]
+        ev[i] = v[i] - vd[i]
+    if integrate and Ki > 0 and e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2] < zone2:
+        for i in range(3):
+            int_p[i] = _clip_c(int_p[i] + e_p[i] * dt, lim_p)
+    f = np.empty(3)
+    for i in range(3):
+        f[i] = -Kp * e_p[i] - Kv * ev[i] - Ki * int_p[i]
+    n_xy = math.hypot(f[0], f[1])
+    if n_xy > a_xy:
+        s = a_xy / n_xy
+        f[0] *= s
+        f[1] *= s
+    if abs(f[2]) > a_z:
+        f[2] = math.copysign(a_z, f[2])
+    a_des = np.empty(3)
+    for i in range(3):
+        a_des[i] = ad[i] + f[i]
+    # b = R^T a_des, u = R^T v (body)
+    b = np.empty(3)
+    u = np.empty(3)
+    for i in range(3):
+        b[i] = R[0, i] * a_des[0] + R[1, i] * a_des[1] + R[2, i] * a_des[2]
+        u[i] = R[0, i] * v[0] + R[1, i] * v[1] + R[2, i] * v[2]
+    V0 = b[0] - (Om[1] * u[2] - Om[2] * u[1])
+    V1 = b[1] - (Om[2] * u[0] - Om[0] * u[2])
+    V2 = b[2] - (Om[0] * u[1] - Om[1] * u[0])
+    # E = R_d^T R
+    E = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = Rd[0, i] * R[0, j] + Rd[1, i] * R[1, j] + Rd[2, i] * R[2, j]
+    e_R = np.empty(3)
+    e_R[0] = 0.5 * (E[2, 1] - E[1, 2])
+    e_R[1] = 0.5 * (E[0, 2] - E[2, 0])
+    e_R[2] = 0.5 * (E[1, 0] - E[0, 1])
+    # e_W = Omega - E^T Omega_d
+    eW = np.empty(3)
+    for i in range(3):
+        eW[i] = Om[i] - (E[0, i] * Omd[0] + E[1, i] * Omd[1] + E[2, i] * Omd[2])
+    if integrate and KRI > 0:
+        for i in range(3):
+            int_R[i] = _clip_c(int_R[i] + e_R[i] * dt, lim_R)
+    Wd = np.empty(3)
+    for i in range(3):
+        Wd[i] = -KR * e_R[i] - KW * eW[i] - KRI * int_R[i]
+    tau = np.empty(6)
+    tau[0] = m * V0
+    tau[1] = m * V1
+    tau[2] = m * V2
+    for i in range(3):
+        tau[3 + i] = J[i, 0] * Wd[0] + J[i, 1] * Wd[1] + J[i, 2] * Wd[2]
+    return tau, e_p, e_R, a_des
+
+
+_clip_c = jit.njit(_clip)
+_update_c = jit.njit(_update) if _clip_c is not None else None

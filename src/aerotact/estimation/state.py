@@ -20,6 +20,7 @@ import math
 import numpy as np
 from pydantic import Field
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.so3 import expm_so3, expm_so3_xyz
 from aerotact.types import ImuSample, MocapSample, VehicleState
@@ -89,6 +90,10 @@ class StateEstimator:
         self._hist: collections.deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = (
             collections.deque(maxlen=64)
         )
+        # the prediction's vector and matrix steps by one compiled call (``_propagate``) where
+        # numba loads; False: Python floats and NumPy products (the reference; the products differ
+        # at the rounding level)
+        self.compiled = _propagate_c is not None
 
     @property
     def P(self) -> np.ndarray:
@@ -104,16 +109,19 @@ class StateEstimator:
     def predict(self, imu: ImuSample) -> None:
         """Propagate one controller period with the IMU reading taken now."""
         dt = self.dt
-        # (elementwise work on 3-vectors in Python floats: the same operations in the same
-        # order as the array expressions in the comments, without NumPy's per-call cost)
-        # a_W = R f + g;  p += v dt + dt^2 / 2 a_W;  v += a_W dt
-        a0, a1, a2 = (self.R @ imu.accel + self._g).tolist()
-        p0, p1, p2 = self.p.tolist()
-        v0, v1, v2 = self.v.tolist()
-        c = 0.5 * dt * dt
-        self.p = np.array([p0 + v0 * dt + c * a0, p1 + v1 * dt + c * a1, p2 + v2 * dt + c * a2])
-        self.v = np.array([v0 + a0 * dt, v1 + a1 * dt, v2 + a2 * dt])
-        self.R = self.R @ expm_so3(imu.gyro * dt)
+        if self.compiled:
+            self.p, self.v, self.R = _propagate_c(self.p, self.v, self.R, imu.accel, imu.gyro, self._g, dt)
+        else:
+            # (elementwise work on 3-vectors in Python floats: the same operations in the same
+            # order as the array expressions in the comments, without NumPy's per-call cost)
+            # a_W = R f + g;  p += v dt + dt^2 / 2 a_W;  v += a_W dt
+            a0, a1, a2 = (self.R @ imu.accel + self._g).tolist()
+            p0, p1, p2 = self.p.tolist()
+            v0, v1, v2 = self.v.tolist()
+            c = 0.5 * dt * dt
+            self.p = np.array([p0 + v0 * dt + c * a0, p1 + v1 * dt + c * a1, p2 + v2 * dt + c * a2])
+            self.v = np.array([v0 + a0 * dt, v1 + a1 * dt, v2 + a2 * dt])
+            self.R = self.R @ expm_so3(imu.gyro * dt)
         self.omega = imu.gyro
         self.t = imu.t
         # P = F P F^T + Q with F = [[1, dt], [0, 1]], written out (2x2, per tick)
@@ -162,3 +170,42 @@ class StateEstimator:
 
     def state(self) -> VehicleState:
         return VehicleState(self.t, self.p.copy(), self.R.copy(), self.v.copy(), self.omega.copy())
+
+
+def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
+    """:meth:`StateEstimator.predict`'s state step in one compiled call -> new (p, v, R): the
+    scalar steps of the Python path (``expm_so3_xyz``'s among them); ``R f`` and ``R exp([w dt]_x)``
+    as sums in index order."""
+    c = 0.5 * dt * dt
+    p1 = np.empty(3)
+    v1 = np.empty(3)
+    for i in range(3):
+        a = (R[i, 0] * accel[0] + R[i, 1] * accel[1] + R[i, 2] * accel[2]) + g[i]
+        p1[i] = p[i] + v[i] * dt + c * a
+        v1[i] = v[i] + a * dt
+    x, y, z = gyro[0] * dt, gyro[1] * dt, gyro[2] * dt
+    th2 = x * x + y * y + z * z
+    if th2 < 1e-18:
+        sa, sb = 1.0, 0.5
+    else:
+        th = math.sqrt(th2)
+        sa = math.sin(th) / th
+        sb = (1.0 - math.cos(th)) / th2
+    E = np.empty((3, 3))
+    E[0, 0] = 1.0 - sb * (y * y + z * z)
+    E[0, 1] = sb * x * y - sa * z
+    E[0, 2] = sb * x * z + sa * y
+    E[1, 0] = sb * x * y + sa * z
+    E[1, 1] = 1.0 - sb * (x * x + z * z)
+    E[1, 2] = sb * y * z - sa * x
+    E[2, 0] = sb * x * z - sa * y
+    E[2, 1] = sb * y * z + sa * x
+    E[2, 2] = 1.0 - sb * (x * x + y * y)
+    R1 = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R1[i, j] = R[i, 0] * E[0, j] + R[i, 1] * E[1, j] + R[i, 2] * E[2, j]
+    return p1, v1, R1
+
+
+_propagate_c = jit.njit(_propagate)

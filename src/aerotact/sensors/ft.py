@@ -24,6 +24,7 @@ import math
 import numpy as np
 from pydantic import Field
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.types import BaseWrench
 
@@ -46,6 +47,36 @@ class FtConfig(BlockConfig):
     bias_walk_n_sqrt_s: float = Field(0.05, ge=0, description="Force bias random walk [N/sqrt(s)] (motor heat "
                                       "reaching the strain gauges; tared before take-off).")
     bias_walk_nm_sqrt_s: float = Field(0.002, ge=0, description="Torque bias random walk [N m/sqrt(s)].")
+
+
+def _sample(phase, w, dt, vib, w_hover, dirs, m, force, torque, white, bias, k):  # pragma: no cover - compiled
+    """One sample in one compiled call (:meth:`FtSensor.sample`): advances ``phase`` (n,) [rad]
+    in place by ``w dt``, returns the (3,) force and torque. The same operations as the Python
+    path except the vibration's sum over the rotors, here in rotor order (NumPy's ``amp @ dirs``
+    is a BLAS product, whose order and fused multiply-adds are its own)."""
+    f = np.empty(3)
+    q = np.empty(3)
+    v0 = 0.0
+    v1 = 0.0
+    v2 = 0.0
+    for i in range(phase.shape[0]):
+        p = (phase[i] + w[i] * dt) % _TWO_PI
+        phase[i] = p
+        r = w[i] / w_hover
+        a = vib * (r * r) * math.sin(p)
+        v0 += a * dirs[i, 0]
+        v1 += a * dirs[i, 1]
+        v2 += a * dirs[i, 2]
+    f[0] = force[0] + m * v0 + white[k, 0] + bias[k, 0]
+    f[1] = force[1] + m * v1 + white[k, 1] + bias[k, 1]
+    f[2] = force[2] + m * v2 + white[k, 2] + bias[k, 2]
+    q[0] = torque[0] + white[k, 3] + bias[k, 3]
+    q[1] = torque[1] + white[k, 4] + bias[k, 4]
+    q[2] = torque[2] + white[k, 5] + bias[k, 5]
+    return f, q
+
+
+_sample_c = jit.njit(_sample)
 
 
 class FtSensor:
@@ -81,7 +112,7 @@ class FtSensor:
         self._rng = rng
         d = rng.normal(size=(n_rotors, 3))
         self._dirs = d / np.linalg.norm(d, axis=1, keepdims=True)
-        self._phase = rng.uniform(0, 2 * math.pi, n_rotors).tolist()  # per rotor [rad], Python floats
+        self._phase = rng.uniform(0, 2 * math.pi, n_rotors)  # per rotor [rad], advanced in place
         self.bias = np.zeros(6)
         self._sq_dt = math.sqrt(self.dt)
         c = config
@@ -104,6 +135,9 @@ class FtSensor:
         # The rotor-speed factors of the vibration, kept while the speeds stay the same (the
         # motors change them once per command period, the sensor samples every physics tick).
         self._w_key: list | None = None
+        # a sample by one compiled call (``_sample``) where numba loads; False: the Python path
+        # (the reference; the vibration's sum differs at the rounding level, see ``_sample``)
+        self.compiled = _sample_c is not None
 
     _BLOCK = 1024  # samples of noise drawn at once
 
@@ -114,6 +148,33 @@ class FtSensor:
     def sample(self, t: float, force: np.ndarray, torque: np.ndarray, rotor_speed_rad_s: np.ndarray) -> BaseWrench:
         """:meth:`read` from the true force [N] and torque [N m] (3,) at time ``t`` [s] (F/T
         frame), which are only read: they may be views of the physics' buffers."""
+        if self.compiled:
+            k = self._k
+            if k == len(self._white):
+                self._draw_block()
+                k = 0
+            self._k = k + 1
+            self.bias = self._bias_seq[k]
+            w, f, q = rotor_speed_rad_s, force, torque
+            if type(w) is not np.ndarray or type(f) is not np.ndarray or type(q) is not np.ndarray:
+                w, f, q = (np.asarray(a, dtype=float) for a in (w, f, q))
+            f, q = _sample_c(self._phase, w, self.dt, self.config.vibration_m_s2, self.w_hover, self._dirs,
+                             self.m_rod, f, q, self._white, self._bias_seq, k)
+            return BaseWrench(t, f, q)
+        return self._sample_python(t, force, torque, rotor_speed_rad_s)
+
+    def _draw_block(self) -> None:
+        """The next ``_BLOCK`` samples' white noise and bias (see ``__init__``)."""
+        noise = self._rng.normal(size=(self._BLOCK, 12))
+        self._white = self._white_std * noise[:, :6]
+        # bias random walk: b += sigma_walk sqrt(dt) n, sample after sample
+        self._bias_seq = np.cumsum(np.vstack([self.bias, self._walk_std * noise[:, 6:12]]), axis=0)[1:]
+        self._white_l = self._white.tolist()
+        self._bias_l = self._bias_seq.tolist()
+
+    def _sample_python(self, t: float, force: np.ndarray, torque: np.ndarray,
+                       rotor_speed_rad_s: np.ndarray) -> BaseWrench:
+        """:meth:`sample` in Python floats and NumPy (the reference of the compiled sample)."""
         w = np.asarray(rotor_speed_rad_s, dtype=float)
         key = w.tolist()
         if key != self._w_key:
@@ -122,17 +183,13 @@ class FtSensor:
             self._amp_w = self.config.vibration_m_s2 * (w / self.w_hover) ** 2
         # phase = (phase + w dt) mod 2 pi per rotor in Python floats (Python's float % is NumPy's
         # remainder: fmod, then the divisor added to a remainder of the other sign)
-        self._phase = phase = [(p + d) % _TWO_PI for p, d in zip(self._phase, self._w_dt)]
-        amp = self._amp_w * np.sin(np.array(phase))
+        phase = [(p + d) % _TWO_PI for p, d in zip(self._phase.tolist(), self._w_dt)]
+        self._phase[:] = phase
+        amp = self._amp_w * np.sin(self._phase)
         v0, v1, v2 = (amp @ self._dirs).tolist()
         k = self._k
         if k == len(self._white):
-            noise = self._rng.normal(size=(self._BLOCK, 12))
-            self._white = self._white_std * noise[:, :6]
-            # bias random walk: b += sigma_walk sqrt(dt) n, sample after sample
-            self._bias_seq = np.cumsum(np.vstack([self.bias, self._walk_std * noise[:, 6:12]]), axis=0)[1:]
-            self._white_l = self._white.tolist()
-            self._bias_l = self._bias_seq.tolist()
+            self._draw_block()
             k = 0
         self._k = k + 1
         self.bias = self._bias_seq[k]

@@ -4,6 +4,8 @@ level where the compiled passes compute with their own transcendentals, sums in 
 or exact interpolation weights (issue 18's second step; the flights' statistics over 10 seeds
 are in docs/performance.md)."""
 
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
@@ -157,9 +159,15 @@ def test_kalman_update_equals_the_numpy_solve_formulation():
             kf.update([1.0, 1.0], np.eye(2), np.zeros((2, 2)))
 
 
-def test_ft_noise_drawn_in_blocks_equals_one_draw_per_sample():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_ft_noise_drawn_in_blocks_equals_one_draw_per_sample(compiled):
     c = FtConfig()
     ft = FtSensor(c, 0.315, 480.0, 6, 1 / 1200, np.random.default_rng(7))
+    ft.compiled = compiled
+    # the Python path bit for bit; the compiled one sums the vibration over the rotors in its
+    # own order (rounding level, docs/performance.md)
+    check = np.testing.assert_array_equal if not compiled else partial(np.testing.assert_allclose, rtol=0,
+                                                                       atol=1e-13)
     rng = np.random.default_rng(7)
     d = rng.normal(size=(6, 3))
     dirs = d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -175,7 +183,7 @@ def test_ft_noise_drawn_in_blocks_equals_one_draw_per_sample():
         n = rng.normal(size=12)
         bias[:3] += c.bias_walk_n_sqrt_s * sq * n[6:9]
         bias[3:] += c.bias_walk_nm_sqrt_s * sq * n[9:12]
-        np.testing.assert_array_equal(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
+        check(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
         np.testing.assert_array_equal(got.torque, truth.torque + c.torque_noise_nm * n[3:6] + bias[3:])
 
 
@@ -326,9 +334,13 @@ def test_supervisor_push_window_holds_the_last_pairs_in_order():
             np.testing.assert_array_equal(sup._hist[sup._h0 - sup._hist_n: sup._h0], np.asarray(want))
 
 
-def test_ft_reads_with_changing_rotor_speeds_equal_the_per_sample_formula():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_ft_reads_with_changing_rotor_speeds_equal_the_per_sample_formula(compiled):
     c = FtConfig()
     ft = FtSensor(c, 0.315, 480.0, 6, 1 / 1200, np.random.default_rng(3))
+    ft.compiled = compiled
+    check = np.testing.assert_array_equal if not compiled else partial(np.testing.assert_allclose, rtol=0,
+                                                                       atol=1e-13)
     rng = np.random.default_rng(3)
     d = rng.normal(size=(6, 3))
     dirs = d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -348,7 +360,7 @@ def test_ft_reads_with_changing_rotor_speeds_equal_the_per_sample_formula():
         n = rng.normal(size=12)
         bias[:3] += c.bias_walk_n_sqrt_s * sq * n[6:9]
         bias[3:] += c.bias_walk_nm_sqrt_s * sq * n[9:12]
-        np.testing.assert_array_equal(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
+        check(got.force, truth.force + f_vib + c.force_noise_n * n[:3] + bias[:3])
         np.testing.assert_array_equal(got.torque, truth.torque + c.torque_noise_nm * n[3:6] + bias[3:])
         np.testing.assert_array_equal(ft.bias, bias)
 
@@ -533,3 +545,65 @@ def test_python_float_remainder_is_numpys_for_the_ft_phase():
     want = (a + d) % (2 * math.pi)
     got = np.array([(x + y) % (2 * math.pi) for x, y in zip(a.tolist(), d.tolist())])
     assert got.tobytes() == want.tobytes()
+
+
+def test_compiled_geometric_controller_equals_the_python_path_to_rounding():
+    from aerotact.control.dynamics import RigidBodyModel
+    from aerotact.control.geometric import GeometricController, MotionControlConfig
+    from aerotact.so3 import expm_so3
+    from aerotact.types import Setpoint, VehicleState
+
+    body = RigidBodyModel(4.2, np.diag([0.08, 0.09, 0.15]) + 0.004, 9.81)
+    cfg = MotionControlConfig()
+    a, b = GeometricController(body, cfg, 1 / 300), GeometricController(body, cfg, 1 / 300)
+    if not a.compiled:
+        pytest.skip("numba does not load here")
+    b.compiled = False
+    rng = np.random.default_rng(5)
+    branches = {"int_p": 0, "xy_bound": 0, "z_bound": 0}
+    for k in range(600):
+        # small errors (the integrators run), large ones (the bounds), NaN-free
+        scale = 0.02 if k % 3 else 2.0
+        st = VehicleState(k / 300, rng.normal(0, scale, 3), expm_so3(rng.normal(0, 0.2, 3)), rng.normal(0, scale, 3),
+                          rng.normal(0, 0.5, 3))
+        sp = Setpoint(k / 300, rng.normal(0, 0.01, 3), rng.normal(0, 0.01, 3), rng.normal(0, 0.5, 3),
+                      expm_so3(rng.normal(0, 0.2, 3)), rng.normal(0, 0.3, 3))
+        integrate = k % 7 != 0
+        ta, tb = a.update(st, sp, integrate), b.update(st, sp, integrate)
+        np.testing.assert_allclose(ta, tb, rtol=1e-12, atol=1e-12)
+        for name in ("int_p", "int_R", "e_p", "e_R", "a_des"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-14, err_msg=name)
+        e = st.p - sp.p
+        branches["int_p"] += bool(integrate and e @ e < cfg.int_zone_m ** 2)
+        fb = a.a_des - sp.a
+        branches["xy_bound"] += bool(abs(np.hypot(fb[0], fb[1]) - cfg.acc_limit_xy_m_s2) < 1e-9)
+        branches["z_bound"] += bool(abs(abs(fb[2]) - cfg.acc_limit_z_m_s2) < 1e-9)
+    assert all(n > 10 for n in branches.values()), branches
+    a.reset()
+    assert not a.int_p.any() and not a.int_R.any()
+
+
+def test_compiled_state_prediction_equals_the_python_path_to_rounding():
+    from aerotact.estimation.state import EstimatorConfig, StateEstimator
+    from aerotact.so3 import expm_so3
+    from aerotact.types import ImuSample, MocapSample, VehicleState
+
+    x0 = VehicleState(0.0, np.array([0.1, -0.2, 1.0]), expm_so3(np.array([0.05, -0.02, 0.3])), np.zeros(3), np.zeros(3))
+    a, b = (StateEstimator(EstimatorConfig(), 1 / 300, 0.001, 9.81, x0) for _ in range(2))
+    if not a.compiled:
+        pytest.skip("numba does not load here")
+    b.compiled = False
+    rng = np.random.default_rng(2)
+    for k in range(1, 900):
+        # zero rotation rates too (the small-angle branch of the exponential)
+        gyro = np.zeros(3) if k % 50 == 0 else rng.normal(0, 0.5, 3)
+        imu = ImuSample(k / 300, gyro, rng.normal([0, 0, 9.81], 0.3))
+        fix = MocapSample(k / 300 - 0.004, k / 300, x0.p + rng.normal(0, 1e-3, 3), x0.R) if k % 4 == 0 else None
+        for est in (a, b):
+            est.predict(imu)
+            if fix is not None:
+                est.correct(fix)
+        np.testing.assert_allclose(a.p, b.p, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(a.v, b.v, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(a.R, b.R, rtol=0, atol=1e-12)
+    assert a.t == b.t and np.array_equal(a.P, b.P)
