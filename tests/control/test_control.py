@@ -202,9 +202,15 @@ def test_geometric_update_on_floats_equals_the_array_expressions_bit_for_bit(kw,
             ref.int_p, ref.int_R = ctrl.int_p.copy(), ctrl.int_R.copy()
 
 
-def test_linearize_on_floats_equals_the_numpy_scalar_expressions():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_linearize_on_floats_equals_the_numpy_scalar_expressions(compiled):
+    """The Python path bit for bit; the compiled one to the rounding level."""
     from aerotact.so3 import expm_so3
 
+    body = RigidBodyModel(BODY.m, BODY.J, BODY.g)
+    if compiled and not body.compiled:
+        pytest.skip("numba does not load here")
+    body.compiled = compiled
     rng = np.random.default_rng(8)
     for k in range(300):
         state = VehicleState(0.0, Z, expm_so3(rng.normal(0, 0.5, 3)), rng.normal(0, 1, 3), rng.normal(0, 2, 3))
@@ -218,7 +224,11 @@ def test_linearize_on_floats_equals_the_numpy_scalar_expressions():
         want = np.array([m * (wy * vz - wz * vy) + mg * gx, m * (wz * vx - wx * vz) + mg * gy,
                          m * (wx * vy - wy * vx) + mg * gz, wy * hz - wz * hy, wz * hx - wx * hz,
                          wx * hy - wy * hx]) + tau
-        assert BODY.linearize(state, tau).tobytes() == want.tobytes()
+        got = body.linearize(state, tau if k % 2 else tau.tolist())
+        if compiled:
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        else:
+            assert got.tobytes() == want.tobytes()
 
 
 def test_trajectory_samples_on_floats_equal_the_array_expressions():

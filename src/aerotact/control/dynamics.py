@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from aerotact import jit
 from aerotact.so3 import cross
 from aerotact.types import VehicleState
 
@@ -42,6 +43,9 @@ class RigidBodyModel:
         self.J = J
         self.g = float(gravity)
         self.M = np.block([[self.m * np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), J]])
+        # linearize by one compiled call (``_linearize``) where numba loads; False: Python floats
+        # and NumPy's products (the reference; R^T v and J Omega differ at the rounding level)
+        self.compiled = _linearize_c is not None
 
     def coriolis(self, V_B: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """``C v``: ``[m Omega x V; Omega x J Omega]`` [N, N m]."""
@@ -58,6 +62,9 @@ class RigidBodyModel:
         because it runs on every controller tick.
         """
         R = state.R
+        if self.compiled:
+            t = tau if type(tau) is np.ndarray and tau.dtype == np.float64 else np.asarray(tau, dtype=float)
+            return _linearize_c(R, state.v, state.omega, self.J, self.m, self.m * self.g, t)
         # (Python floats: the same products as on NumPy scalars, and ``+ tau`` per element)
         vx, vy, vz = (R.T @ state.v).tolist()
         wx, wy, wz = state.omega.tolist()
@@ -75,3 +82,26 @@ class RigidBodyModel:
                 wx * hy - wy * hx + t5,
             ]
         )
+
+
+def _linearize(R, v, w, J, m, mg, tau):  # pragma: no cover - compiled
+    """:meth:`RigidBodyModel.linearize` in one compiled call (``R^T v`` and ``J Omega`` as sums
+    in index order)."""
+    vx = R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2]
+    vy = R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2]
+    vz = R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]
+    wx, wy, wz = w[0], w[1], w[2]
+    hx = J[0, 0] * wx + J[0, 1] * wy + J[0, 2] * wz
+    hy = J[1, 0] * wx + J[1, 1] * wy + J[1, 2] * wz
+    hz = J[2, 0] * wx + J[2, 1] * wy + J[2, 2] * wz
+    out = np.empty(6)
+    out[0] = m * (wy * vz - wz * vy) + mg * R[2, 0] + tau[0]
+    out[1] = m * (wz * vx - wx * vz) + mg * R[2, 1] + tau[1]
+    out[2] = m * (wx * vy - wy * vx) + mg * R[2, 2] + tau[2]
+    out[3] = wy * hz - wz * hy + tau[3]
+    out[4] = wz * hx - wx * hz + tau[4]
+    out[5] = wx * hy - wy * hx + tau[5]
+    return out
+
+
+_linearize_c = jit.njit(_linearize)

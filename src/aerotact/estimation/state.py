@@ -90,9 +90,9 @@ class StateEstimator:
         self._hist: collections.deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = (
             collections.deque(maxlen=64)
         )
-        # the prediction's vector and matrix steps by one compiled call (``_propagate``) where
-        # numba loads; False: Python floats and NumPy products (the reference; the products differ
-        # at the rounding level)
+        # the vector and matrix steps of a prediction and a correction by one compiled call each
+        # (``_propagate``, ``_correct``) where numba loads; False: Python floats and NumPy
+        # products (the reference; the products differ at the rounding level)
         self.compiled = _propagate_c is not None
 
     @property
@@ -139,6 +139,12 @@ class StateEstimator:
         # S = P00 + r,  K = P[:, 0] / S,  P -= K P[0]^T  (in Python floats, see predict)
         S = p00 + self._r
         k0, k1 = p00 / S, p10 / S
+        if self.compiled:
+            self.p, self.v, self.R, self.innovation_m = _correct_c(self.p, self.v, self.R, p_then, R_then, z.p, z.R,
+                                                                   k0, k1, self._k_att)
+            self._Pf = (p00 - k0 * p00, p01 - k0 * p01, p10 - k1 * p00, p11 - k1 * p01)
+            self._renormalise()
+            return
         y = z.p - p_then
         self.innovation_m = math.sqrt(float(y @ y))  # for the supervisor: a jump is a biased fix
         y0, y1, y2 = y.tolist()
@@ -152,6 +158,9 @@ class StateEstimator:
         (_, e01, e02), (e10, _, e12), (e20, e21, _) = (R_then.T @ z.R).tolist()
         k = self._k_att
         self.R = self.R @ expm_so3_xyz(k * (0.5 * (e21 - e12)), k * (0.5 * (e02 - e20)), k * (0.5 * (e10 - e01)))
+        self._renormalise()
+
+    def _renormalise(self) -> None:
         self._n_corr += 1
         if self._n_corr % 1000 == 0:  # remove accumulated rounding from the product
             U, _, Vt = np.linalg.svd(self.R)
@@ -172,18 +181,9 @@ class StateEstimator:
         return VehicleState(self.t, self.p.copy(), self.R.copy(), self.v.copy(), self.omega.copy())
 
 
-def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
-    """:meth:`StateEstimator.predict`'s state step in one compiled call -> new (p, v, R): the
-    scalar steps of the Python path (``expm_so3_xyz``'s among them); ``R f`` and ``R exp([w dt]_x)``
-    as sums in index order."""
-    c = 0.5 * dt * dt
-    p1 = np.empty(3)
-    v1 = np.empty(3)
-    for i in range(3):
-        a = (R[i, 0] * accel[0] + R[i, 1] * accel[1] + R[i, 2] * accel[2]) + g[i]
-        p1[i] = p[i] + v[i] * dt + c * a
-        v1[i] = v[i] + a * dt
-    x, y, z = gyro[0] * dt, gyro[1] * dt, gyro[2] * dt
+def _expm_times(R, x, y, z):  # pragma: no cover - compiled
+    """``R exp([(x, y, z)]_x)`` (``so3.expm_so3_xyz``'s scalar steps; the product as sums in
+    index order)."""
     th2 = x * x + y * y + z * z
     if th2 < 1e-18:
         sa, sb = 1.0, 0.5
@@ -205,7 +205,45 @@ def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     for i in range(3):
         for j in range(3):
             R1[i, j] = R[i, 0] * E[0, j] + R[i, 1] * E[1, j] + R[i, 2] * E[2, j]
-    return p1, v1, R1
+    return R1
 
 
-_propagate_c = jit.njit(_propagate)
+def _correct(p, v, R, p_then, R_then, zp, zR, k0, k1, k_att):  # pragma: no cover - compiled
+    """:meth:`StateEstimator.correct`'s state step in one compiled call -> new (p, v, R) and the
+    innovation's norm [m]: the Python path's scalar steps; ``R_then^T R_z``, ``y . y`` and the
+    attitude product as sums in index order."""
+    y = np.empty(3)
+    for i in range(3):
+        y[i] = zp[i] - p_then[i]
+    innovation = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    p1 = np.empty(3)
+    v1 = np.empty(3)
+    for i in range(3):
+        p1[i] = p[i] + k0 * y[i]
+        v1[i] = v[i] + k1 * y[i]
+    E = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = R_then[0, i] * zR[0, j] + R_then[1, i] * zR[1, j] + R_then[2, i] * zR[2, j]
+    R1 = _expm_times_c(R, k_att * (0.5 * (E[2, 1] - E[1, 2])), k_att * (0.5 * (E[0, 2] - E[2, 0])),
+                       k_att * (0.5 * (E[1, 0] - E[0, 1])))
+    return p1, v1, R1, innovation
+
+
+def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
+    """:meth:`StateEstimator.predict`'s state step in one compiled call -> new (p, v, R): the
+    scalar steps of the Python path (``expm_so3_xyz``'s among them); ``R f`` and ``R exp([w dt]_x)``
+    as sums in index order."""
+    c = 0.5 * dt * dt
+    p1 = np.empty(3)
+    v1 = np.empty(3)
+    for i in range(3):
+        a = (R[i, 0] * accel[0] + R[i, 1] * accel[1] + R[i, 2] * accel[2]) + g[i]
+        p1[i] = p[i] + v[i] * dt + c * a
+        v1[i] = v[i] + a * dt
+    return p1, v1, _expm_times_c(R, gyro[0] * dt, gyro[1] * dt, gyro[2] * dt)
+
+
+_expm_times_c = jit.njit(_expm_times)
+_propagate_c = jit.njit(_propagate) if _expm_times_c is not None else None
+_correct_c = jit.njit(_correct) if _expm_times_c is not None else None

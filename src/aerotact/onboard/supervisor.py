@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.smallvec import norm
 
@@ -314,10 +315,16 @@ class Supervisor:
         self._h0 = k = k + 1
         if k < n:
             return
-        h = self._hist[k - n : k]
-        now = h[-self._n_window:].mean(axis=0)
-        if self._step_since is None:
+        if _window_means_c is not None:
+            # NumPy's means along the rows of the (n, 2) window, bit for bit (see _window_means)
+            now0, now1, before0, before1 = _window_means_c(self._hist, k - n, k - self._n_window, k)
+            now = np.array([now0, now1])
+            before = np.array([before0, before1])
+        else:
+            h = self._hist[k - n : k]
+            now = h[-self._n_window:].mean(axis=0)
             before = h[: -self._n_window].mean(axis=0)
+        if self._step_since is None:
             if abs((now[0] - now[1]) - (before[0] - before[1])) > self.config.jump_n:
                 self._step_since, self._step_base = t, before
             return
@@ -384,3 +391,26 @@ class Supervisor:
         self._contact_lost = lost
         return contact
 
+
+
+def _window_means(hist, lo, mid, hi):  # pragma: no cover - compiled
+    """Column means of the rows ``[mid, hi)`` ("now") and ``[lo, mid)`` ("before") of the (m, 2)
+    buffer ``hist``, as four floats: ``hist[mid:hi].mean(axis=0)`` and ``hist[lo:mid].mean(axis=0)``
+    bit for bit (NumPy sums a C-ordered array along its rows one row after the other, and
+    divides by the count; an empty range gives NaN as there)."""
+    a0 = 0.0
+    a1 = 0.0
+    for i in range(mid, hi):
+        a0 += hist[i, 0]
+        a1 += hist[i, 1]
+    b0 = 0.0
+    b1 = 0.0
+    for i in range(lo, mid):
+        b0 += hist[i, 0]
+        b1 += hist[i, 1]
+    n_now = float(hi - mid)
+    n_before = float(mid - lo)
+    return a0 / n_now, a1 / n_now, b0 / n_before, b1 / n_before
+
+
+_window_means_c = jit.njit(_window_means)

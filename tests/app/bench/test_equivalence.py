@@ -583,7 +583,7 @@ def test_compiled_geometric_controller_equals_the_python_path_to_rounding():
     assert not a.int_p.any() and not a.int_R.any()
 
 
-def test_compiled_state_prediction_equals_the_python_path_to_rounding():
+def test_compiled_state_prediction_and_correction_equal_the_python_path_to_rounding():
     from aerotact.estimation.state import EstimatorConfig, StateEstimator
     from aerotact.so3 import expm_so3
     from aerotact.types import ImuSample, MocapSample, VehicleState
@@ -606,4 +606,23 @@ def test_compiled_state_prediction_equals_the_python_path_to_rounding():
         np.testing.assert_allclose(a.p, b.p, rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(a.v, b.v, rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(a.R, b.R, rtol=0, atol=1e-12)
-    assert a.t == b.t and np.array_equal(a.P, b.P)
+        assert a.innovation_m == pytest.approx(b.innovation_m, rel=1e-12, abs=1e-15)
+    assert a.t == b.t and np.array_equal(a.P, b.P) and a._n_corr == b._n_corr > 200
+
+
+def test_compiled_agreement_window_means_equal_numpys_bit_for_bit():
+    from aerotact.onboard.supervisor import _window_means_c
+
+    if _window_means_c is None:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        m = int(rng.integers(4, 600))
+        h = rng.normal(5, 3, (2 * m, 2)) * 10 ** rng.uniform(-3, 3)
+        lo = int(rng.integers(0, m))
+        hi = lo + m
+        mid = hi - int(rng.integers(1, m))
+        now0, now1, b0, b1 = _window_means_c(h, lo, mid, hi)
+        w = h[lo:hi]
+        assert [now0, now1] == w[mid - lo:].mean(axis=0).tolist()
+        assert [b0, b1] == w[:mid - lo].mean(axis=0).tolist()
