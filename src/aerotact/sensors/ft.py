@@ -129,8 +129,8 @@ class FtSensor:
         # sample order, as the per-sample += did: np.cumsum accumulates sequentially).
         self._white = np.empty((0, 6))
         self._bias_seq = np.empty((0, 6))
-        self._white_l: list[list[float]] = []  # the block as Python floats
-        self._bias_l: list[list[float]] = []
+        self._white_l: list[list[float]] | None = []  # the block as Python floats (the Python path)
+        self._bias_l: list[list[float]] | None = []
         self._k = 0
         # The rotor-speed factors of the vibration, kept while the speeds stay the same (the
         # motors change them once per command period, the sensor samples every physics tick).
@@ -169,8 +169,7 @@ class FtSensor:
         self._white = self._white_std * noise[:, :6]
         # bias random walk: b += sigma_walk sqrt(dt) n, sample after sample
         self._bias_seq = np.cumsum(np.vstack([self.bias, self._walk_std * noise[:, 6:12]]), axis=0)[1:]
-        self._white_l = self._white.tolist()
-        self._bias_l = self._bias_seq.tolist()
+        self._white_l = self._bias_l = None  # as Python floats when the Python path reads them
 
     def _sample_python(self, t: float, force: np.ndarray, torque: np.ndarray,
                        rotor_speed_rad_s: np.ndarray) -> BaseWrench:
@@ -193,6 +192,8 @@ class FtSensor:
             k = 0
         self._k = k + 1
         self.bias = self._bias_seq[k]
+        if self._white_l is None:
+            self._white_l, self._bias_l = self._white.tolist(), self._bias_seq.tolist()
         # truth + m_rod a_vib + white + bias, axis by axis in Python floats: the same additions
         # in the same order as the (3,) array expressions, without their per-call cost at 1 kHz
         n0, n1, n2, n3, n4, n5 = self._white_l[k]
