@@ -182,25 +182,9 @@ class StateEstimator:
 
 
 def _expm_times(R, x, y, z):  # pragma: no cover - compiled
-    """``R exp([(x, y, z)]_x)`` (``so3.expm_so3_xyz``'s scalar steps; the product as sums in
-    index order)."""
-    th2 = x * x + y * y + z * z
-    if th2 < 1e-18:
-        sa, sb = 1.0, 0.5
-    else:
-        th = math.sqrt(th2)
-        sa = math.sin(th) / th
-        sb = (1.0 - math.cos(th)) / th2
-    E = np.empty((3, 3))
-    E[0, 0] = 1.0 - sb * (y * y + z * z)
-    E[0, 1] = sb * x * y - sa * z
-    E[0, 2] = sb * x * z + sa * y
-    E[1, 0] = sb * x * y + sa * z
-    E[1, 1] = 1.0 - sb * (x * x + z * z)
-    E[1, 2] = sb * y * z - sa * x
-    E[2, 0] = sb * x * z - sa * y
-    E[2, 1] = sb * y * z + sa * x
-    E[2, 2] = 1.0 - sb * (x * x + y * y)
+    """``R exp([(x, y, z)]_x)``: ``so3.expm_so3_xyz`` compiled (the same bits), the product as
+    sums in index order."""
+    E = _expm_so3_xyz_c(x, y, z)
     R1 = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -232,8 +216,8 @@ def _correct(p, v, R, p_then, R_then, zp, zR, k0, k1, k_att):  # pragma: no cove
 
 def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     """:meth:`StateEstimator.predict`'s state step in one compiled call -> new (p, v, R): the
-    scalar steps of the Python path (``expm_so3_xyz``'s among them); ``R f`` and ``R exp([w dt]_x)``
-    as sums in index order."""
+    scalar steps of the Python path (``expm_so3_xyz`` itself among them); ``R f`` and
+    ``R exp([w dt]_x)`` as sums in index order."""
     c = 0.5 * dt * dt
     p1 = np.empty(3)
     v1 = np.empty(3)
@@ -244,6 +228,7 @@ def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     return p1, v1, _expm_times_c(R, gyro[0] * dt, gyro[1] * dt, gyro[2] * dt)
 
 
-_expm_times_c = jit.njit(_expm_times)
+_expm_so3_xyz_c = jit.njit(expm_so3_xyz)
+_expm_times_c = jit.njit(_expm_times) if _expm_so3_xyz_c is not None else None
 _propagate_c = jit.njit(_propagate) if _expm_times_c is not None else None
 _correct_c = jit.njit(_correct) if _expm_times_c is not None else None

@@ -392,7 +392,6 @@ class Supervisor:
         return contact
 
 
-
 def _window_means(hist, lo, mid, hi):  # pragma: no cover - compiled
     """Column means of the rows ``[mid, hi)`` ("now") and ``[lo, mid)`` ("before") of the (m, 2)
     buffer ``hist``, as four floats: ``hist[mid:hi].mean(axis=0)`` and ``hist[lo:mid].mean(axis=0)``

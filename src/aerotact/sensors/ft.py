@@ -129,8 +129,8 @@ class FtSensor:
         # sample order, as the per-sample += did: np.cumsum accumulates sequentially).
         self._white = np.empty((0, 6))
         self._bias_seq = np.empty((0, 6))
-        self._white_l: list[list[float]] | None = []  # the block as Python floats (the Python path)
-        self._bias_l: list[list[float]] | None = []
+        self._white_l: list[list[float]] | None = None  # the block as Python floats (the Python path)
+        self._bias_l: list[list[float]] | None = None
         self._k = 0
         # The rotor-speed factors of the vibration, kept while the speeds stay the same (the
         # motors change them once per command period, the sensor samples every physics tick).
@@ -149,12 +149,7 @@ class FtSensor:
         """:meth:`read` from the true force [N] and torque [N m] (3,) at time ``t`` [s] (F/T
         frame), which are only read: they may be views of the physics' buffers."""
         if self.compiled:
-            k = self._k
-            if k == len(self._white):
-                self._draw_block()
-                k = 0
-            self._k = k + 1
-            self.bias = self._bias_seq[k]
+            k = self._next_noise()
             w, f, q = rotor_speed_rad_s, force, torque
             if type(w) is not np.ndarray or type(f) is not np.ndarray or type(q) is not np.ndarray:
                 w, f, q = (np.asarray(a, dtype=float) for a in (w, f, q))
@@ -162,6 +157,17 @@ class FtSensor:
                              self.m_rod, f, q, self._white, self._bias_seq, k)
             return BaseWrench(t, f, q)
         return self._sample_python(t, force, torque, rotor_speed_rad_s)
+
+    def _next_noise(self) -> int:
+        """This sample's row of the noise block (a new block when it is used up); ``bias`` set to
+        the bias after it."""
+        k = self._k
+        if k == len(self._white):
+            self._draw_block()
+            k = 0
+        self._k = k + 1
+        self.bias = self._bias_seq[k]
+        return k
 
     def _draw_block(self) -> None:
         """The next ``_BLOCK`` samples' white noise and bias (see ``__init__``)."""
@@ -186,12 +192,7 @@ class FtSensor:
         self._phase[:] = phase
         amp = self._amp_w * np.sin(self._phase)
         v0, v1, v2 = (amp @ self._dirs).tolist()
-        k = self._k
-        if k == len(self._white):
-            self._draw_block()
-            k = 0
-        self._k = k + 1
-        self.bias = self._bias_seq[k]
+        k = self._next_noise()
         if self._white_l is None:
             self._white_l, self._bias_l = self._white.tolist(), self._bias_seq.tolist()
         # truth + m_rod a_vib + white + bias, axis by axis in Python floats: the same additions

@@ -626,3 +626,14 @@ def test_compiled_agreement_window_means_equal_numpys_bit_for_bit():
         w = h[lo:hi]
         assert [now0, now1] == w[mid - lo:].mean(axis=0).tolist()
         assert [b0, b1] == w[:mid - lo].mean(axis=0).tolist()
+
+
+def test_compiled_rotation_exponential_is_so3s_bit_for_bit():
+    from aerotact.estimation.state import _expm_so3_xyz_c
+    from aerotact.so3 import expm_so3_xyz
+
+    if _expm_so3_xyz_c is None:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(4)
+    for w in [np.zeros(3), np.full(3, 1e-10), *rng.normal(0, 1, (200, 3)), *rng.normal(0, 1e-6, (50, 3))]:
+        assert _expm_so3_xyz_c(*w.tolist()).tobytes() == expm_so3_xyz(*w.tolist()).tobytes()
