@@ -28,10 +28,17 @@ def main() -> None:
     r = p.realism
     T = np.full(6, 7.3)
     prof = np.tile(T, (p.command_divisor, 1))
-    rows = {"thrusts": [], "force": [], "messages": []}
+    # what a flight calls each command period: the ESC steps, then the period's thrust factors and
+    # force (compiled where numba loads, PlantRealism.compiled); the messages hook every tick
+    # (the NumPy paths, the reference, measured beside them as "*_numpy")
+    rows = {"quantise": [], "period": [], "messages": [], "quantise_numpy": [], "period_numpy": []}
+    compiled = r.compiled
     for _ in range(a.repeat):
-        rows["thrusts"].append(_per_call(lambda: prof * r.thrust_factors(1.0) + r.quantise(T).sum(), a.calls))
-        rows["force"].append(_per_call(lambda: r.force_W(p.world, T), a.calls))
+        for on, tag in ((compiled, ""), (False, "_numpy")):
+            r.compiled = on
+            rows["quantise" + tag].append(_per_call(lambda: r.quantise(T), a.calls))
+            rows["period" + tag].append(_per_call(lambda: r.period(prof, 1.0, p.world), a.calls))
+        r.compiled = compiled
         rows["messages"].append(_per_call(lambda: r.messages([], 0.0), a.calls))
     # the ideal plant's own cost of one simulated second (apply at the command rate, a physics
     # step per tick), same process, same load
@@ -49,8 +56,8 @@ def main() -> None:
     base = [_per_call(one_second, 1) for _ in range(a.repeat)]
     med = {k: float(np.median(v)) for k, v in rows.items()}
     cmd_hz, phys_hz = cfg.onboard.rate_hz, cfg.world.physics_hz
-    per_s = cmd_hz * (med["thrusts"] + med["force"]) + phys_hz * med["messages"]
-    print(json.dumps({"us_per_call": {k: 1e6 * v for k, v in med.items()}, "command_hz": cmd_hz,
+    per_s = cmd_hz * (med["quantise"] + med["period"]) + phys_hz * med["messages"]
+    print(json.dumps({"compiled": compiled, "us_per_call": {k: 1e6 * v for k, v in med.items()}, "command_hz": cmd_hz,
                       "physics_hz": phys_hz, "hooks_ms_per_sim_s": 1e3 * per_s,
                       "ideal_plant_ms_per_sim_s": 1e3 * float(np.median(base))}))
 

@@ -1,13 +1,13 @@
 """Push flights' statistics over seeds, before and after a change that moves results at the
 rounding level: the same flights on two source trees, paired by seed.
 
-Each tree flies the default push mission (the ideal plant) for every seed and force source in
-a fresh process of its own (``PYTHONPATH`` = that tree; both trees at once with ``--jobs 2``),
-with a kNN (K = 10) fitted in that tree on 150 simulated presses (seed 11: the golden flights'
-model), and reports per flight the force RMSE and the position RMSE. Prints one JSON object:
-per source and metric, each tree's mean and seed-to-seed std, the paired differences (after -
-before) with their mean and standard error, and whether the mean difference lies within the
-seed-to-seed std::
+Each tree flies the default push mission (the ideal plant; ``--lab``: the lab plant) for
+every seed and force source in a fresh process of its own (``PYTHONPATH`` = that tree; both
+trees at once with ``--jobs 2``), with a kNN (K = 10) fitted in that tree on 150 simulated
+presses (seed 11: the golden flights' model), and reports per flight the force RMSE and the
+position RMSE. Prints one JSON object: per source and metric, each tree's mean and seed-to-seed
+std, the paired differences (after - before) with their mean and standard error, and whether
+the mean difference lies within the seed-to-seed std::
 
     mkdir -p /tmp/base && git archive main src | tar -x -C /tmp/base
     python benchmarks/seed_stats.py --base /tmp/base/src --seeds 10 --jobs 2 > stats.json
@@ -33,14 +33,17 @@ from aerotact.config import build_config
 from aerotact.datasets.force import generate_split
 from aerotact.perception.force import KnnEstimator
 from aerotact.sim import fly
+from aerotact.sim.realism import EXPERIMENT_LAYER
 a = json.loads(sys.argv[1])
+layers = [EXPERIMENT_LAYER] if a.get("lab") else []
 sp, _ = generate_split(150, seed=11)
 est = KnnEstimator(k=10).fit(sp.features, sp.forces)
 est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
 out = []
 for source in a["sources"]:
     for seed in a["seeds"]:
-        r = fly("push", build_config({"onboard": {"force_source": source}, "sim": {"seed": seed}}), estimator=est)
+        r = fly("push", build_config(*layers, {"onboard": {"force_source": source}, "sim": {"seed": seed}}),
+                estimator=est)
         m = {k: float(r.metrics[k]) for k in a["metrics"]}
         m.update(source=source, seed=seed, aborted=bool(r.metrics["aborted"]))
         out.append(m)
@@ -49,9 +52,9 @@ print(json.dumps(out))
 """
 
 
-def _start(name: str, src: Path, seeds, sources, nice: int) -> subprocess.Popen:
+def _start(name: str, src: Path, seeds, sources, nice: int, lab: bool = False) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
-    arg = json.dumps({"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS)})
+    arg = json.dumps({"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS), "lab": lab})
     pre = (lambda: os.nice(nice)) if nice else None  # the child's niceness (no threads here)
     return subprocess.Popen([sys.executable, "-c", _RUNNER, arg], env=env, stdout=subprocess.PIPE, text=True,
                             preexec_fn=pre)  # noqa: PLW1509
@@ -95,15 +98,17 @@ def main() -> None:
     ap.add_argument("--sources", nargs="+", default=["ft", "tactile", "fused"])
     ap.add_argument("--jobs", type=int, choices=(1, 2), default=1, help="2: both trees at once.")
     ap.add_argument("--nice", type=int, default=5)
+    ap.add_argument("--lab", action="store_true", help="Fly the lab plant (sim.realism.EXPERIMENT_LAYER), as the "
+                    "experiments and the demo do; default: the ideal plant.")
     a = ap.parse_args()
     seeds = list(range(a.seeds))
+    runs = [("before", a.base), ("after", a.after)]
     if a.jobs == 2:
-        pb, pa = _start("before", a.base, seeds, a.sources, a.nice), _start("after", a.after, seeds, a.sources, a.nice)
-        before, after = _finish(pb, "before"), _finish(pa, "after")
+        procs = [_start(name, src, seeds, a.sources, a.nice, a.lab) for name, src in runs]
+        before, after = (_finish(p, name) for p, (name, _) in zip(procs, runs))
     else:
-        before = _finish(_start("before", a.base, seeds, a.sources, a.nice), "before")
-        after = _finish(_start("after", a.after, seeds, a.sources, a.nice), "after")
-    print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds,
+        before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab), name) for name, src in runs)
+    print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds, "lab": a.lab,
                       "table": _table(before, after, a.sources)}, indent=1))
 
 

@@ -172,3 +172,52 @@ def test_the_lab_rod_bends_with_the_cantilever_stiffness_and_rings_near_40_hz():
                          "vehicle": {"manipulator": {"rod_diameter_m": 0.008}}})
     with pytest.raises(ValueError, match="wall_m 0.004 m must be less than the tube's radius"):
         rod_bending(thin.realism, VehicleModel.from_config(thin.vehicle))
+
+
+def test_the_compiled_esc_steps_equal_the_numpy_ones_bit_for_bit():
+    p = _plant(LAB)
+    r = p.realism
+    if not r.compiled:
+        pytest.skip("numba does not load here: only the NumPy path runs")
+    T = np.concatenate([np.random.default_rng(1).uniform(0.0, 14.0, 300), [0.0, -1e-12, 1e-9]])
+    got = r.quantise(T)
+    r.compiled = False
+    np.testing.assert_array_equal(got, r.quantise(T))  # sqrt, a rounding to the step, products: IEEE
+
+
+@pytest.mark.parametrize("wall", [True, False])
+def test_a_compiled_lab_period_equals_the_numpy_path(wall):
+    """``PlantRealism.period`` compiled against its NumPy path, plant against plant from the same
+    seed, near the wall (its suction and wash) and away from it, tilted and moving: the thrust
+    profile bit for bit, the force to the rounding level (its small products in index order)."""
+    layer = {**LAB, "world": {"wall": {"enabled": wall}}}
+    rng = np.random.default_rng(2)
+    plants = []
+    for compiled in (True, False):
+        cfg = build_config(layer)
+        p = SimPlant(cfg, 5, (1.4, 0.2, 1.5), np.eye(3), airborne=True, contact_sensors=False)
+        if not p.realism.compiled:
+            pytest.skip("numba does not load here: only the NumPy path runs")
+        p.realism.compiled = p.motors.compiled = compiled
+        plants.append(p)
+    a, b = plants
+    assert (a.realism.wall is not None) == wall
+    from aerotact.types import RotorThrustCommand
+
+    for k in range(300):
+        if k % 50 == 0:  # a new pose and velocity (the same on both), so that every term moves
+            q = rng.normal(size=4)
+            q /= np.linalg.norm(q) * (1 if q[0] > 0 else -1)
+            for p in plants:
+                p.world.data.qpos[3:7] = [q[0] * 3, *q[1:]] / np.linalg.norm([q[0] * 3, *q[1:]])
+                p.world.data.qvel[0:3] = rng.normal(0, 1.0, 3) if p is a else a.world.data.qvel[0:3]
+        cmd = RotorThrustCommand(k / 300, rng.uniform(3.0, 12.0, 6))
+        a.apply(cmd)
+        b.apply(cmd)
+        np.testing.assert_array_equal(a._profile, b._profile)
+        fa, fb = a.world.data.xfrc_applied[a.world._body, :3], b.world.data.xfrc_applied[b.world._body, :3]
+        np.testing.assert_allclose(fa, fb, rtol=0, atol=1e-12 * max(1.0, float(np.abs(fb).max())))
+        for p in plants:
+            for _ in range(4):
+                p.advance()
+        np.testing.assert_allclose(a.world.data.qpos, b.world.data.qpos, rtol=0, atol=1e-9)

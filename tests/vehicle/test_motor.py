@@ -62,3 +62,30 @@ def test_a_late_command_leaves_the_rotors_on_the_previous_one_until_it_arrives()
     assert np.array_equal(a.advance(n, dt), b.advance(n, dt, 0.0))
     with pytest.raises(ValueError, match="one command period"):
         mot.advance(n, dt, n * dt)
+
+
+@pytest.mark.parametrize("tau", ["one", "per_rotor"])
+def test_a_late_period_compiled_equals_the_numpy_path(tau):
+    """``_late`` (numba) against the NumPy path: the same operations element by element; only
+    the exponential is the compiled runtime's (the same to the last bit or two)."""
+    from aerotact.vehicle.motor import _late_c
+
+    if _late_c is None:
+        pytest.skip("numba does not load here: only the NumPy path runs")
+    rng = np.random.default_rng(4)
+    a, b = MotorModel(VM, omega0=np.full(6, 400.0)), MotorModel(VM, omega0=np.full(6, 400.0))
+    b.compiled = False
+    if tau == "per_rotor":
+        a.tau_s = b.tau_s = VM.config.rotors.motor_tau_s * rng.uniform(0.8, 1.2, 6)
+    dt, n = 1.0 / 1200, 4
+    for _ in range(200):
+        T = rng.uniform(1.0, 12.0, 6)
+        delay = float(rng.uniform(0.0, n * dt)) if rng.random() < 0.9 else dt  # at a tick, too
+        a.command_thrusts(T)
+        b.command_thrusts(T)
+        got, want = a.advance(n, dt, delay), b.advance(n, dt, delay)
+        assert got.shape == want.shape == (n, 6)
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
+        np.testing.assert_allclose(a.omega, b.omega, rtol=1e-14, atol=0)
+    with pytest.raises(ValueError, match="one command period"):
+        a.advance(n, dt, n * dt)

@@ -274,8 +274,7 @@ class SimPlant:
             if scale is not None:
                 self._profile = self._profile * scale
         if real is not None:
-            self._profile = self._profile * real.thrust_factors(cmd.t)
-            force = real.force_W(self.world, self._profile.mean(axis=0))
+            self._profile, force = real.period(self._profile, cmd.t, self.world)
             gust = self.faults.force_W() if self.faults else None
             self.world.set_disturbance(force if gust is None else force + gust)
         elif self.wind.active or self.faults:

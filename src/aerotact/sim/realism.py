@@ -31,6 +31,7 @@ import math
 import numpy as np
 from pydantic import Field, field_validator
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.sim.aero import RotorAeroConfig, WallEffectConfig, rotor_drag_force
 from aerotact.sim.turbulence import DrydenConfig
@@ -139,6 +140,77 @@ class RealismConfig(BlockConfig):
         return v
 
 
+def _quantise(thrusts, k_f, w_step, w_lo, w_hi):  # pragma: no cover - compiled
+    """:meth:`PlantRealism.quantise` element by element (the same operations: bit for bit)."""
+    out = np.empty(thrusts.shape[0])
+    for i in range(thrusts.shape[0]):
+        w = math.sqrt(max(thrusts[i], 0.0) / k_f)
+        w = min(max(np.rint(w / w_step) * w_step, w_lo), w_hi)
+        out[i] = k_f * w * w
+    return out
+
+
+def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes, gust, rho_cda, d_rot, mass_kg,
+            hover_n, wall, r_B, p_face, n_W, d_min, radius, suction, axes, xi):  # pragma: no cover - compiled
+    """:meth:`PlantRealism.period` in one compiled call, from the random terms already drawn
+    (the thrust fluctuation ``x`` (n,), the gust ``gust`` (3,), the wall's ``xi`` (3,)): the
+    scaled thrust profile (n_steps, n) [N] and the force W (3,) [N]. The profile and its mean
+    are NumPy's operations (bit for bit); the force reads the state from MuJoCo's ``qpos`` and
+    ``qvel`` and sums its small products in index order (NumPy's ``@`` is a BLAS product, with
+    its own order and fused multiply-adds: the rounding level)."""
+    n_steps, n = profile.shape
+    out = np.empty((n_steps, n))
+    mean = np.empty(n)
+    for i in range(n):
+        fac = k_f_factor[i] * (1.0 + frac * x[i]) * sag
+        acc = 0.0
+        for k in range(n_steps):
+            v = profile[k, i] * fac
+            out[k, i] = v
+            acc = v if k == 0 else acc + v  # NumPy's mean over axis 0: the rows added in order
+        mean[i] = acc / n_steps
+    qw, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
+    R = np.empty((3, 3))  # so3.quat_to_R's products
+    R[0, 0] = 1 - 2 * (qy * qy + qz * qz)
+    R[0, 1] = 2 * (qx * qy - qw * qz)
+    R[0, 2] = 2 * (qx * qz + qw * qy)
+    R[1, 0] = 2 * (qx * qy + qw * qz)
+    R[1, 1] = 1 - 2 * (qx * qx + qz * qz)
+    R[1, 2] = 2 * (qy * qz - qw * qx)
+    R[2, 0] = 2 * (qx * qz - qw * qy)
+    R[2, 1] = 2 * (qy * qz + qw * qx)
+    R[2, 2] = 1 - 2 * (qx * qx + qy * qy)
+    v_rel = np.empty(3)
+    for a in range(3):
+        v_rel[a] = qvel[a] - (wind_mean[a] + (gust_axes[a, 0] * gust[0] + gust_axes[a, 1] * gust[1]
+                                               + gust_axes[a, 2] * gust[2]))
+    total = 0.0
+    for i in range(n):
+        total += mean[i]
+    speed = math.sqrt(v_rel[0] * v_rel[0] + v_rel[1] * v_rel[1] + v_rel[2] * v_rel[2])
+    along = v_rel[0] * R[0, 2] + v_rel[1] * R[1, 2] + v_rel[2] * R[2, 2]
+    drag = -mass_kg * d_rot * (total / hover_n)
+    f = np.empty(3)
+    for a in range(3):
+        f[a] = -rho_cda * speed * v_rel[a] + drag * (v_rel[a] - along * R[a, 2])
+    if wall:
+        G = 0.0
+        for i in range(n):
+            dist = 0.0
+            for a in range(3):
+                r_a = qpos[a] + (r_B[i, 0] * R[a, 0] + r_B[i, 1] * R[a, 1] + r_B[i, 2] * R[a, 2])
+                dist += (p_face[a] - r_a) * n_W[a]
+            ratio = radius / max(dist, d_min)
+            G += mean[i] * (ratio * ratio)
+        for a in range(3):
+            f[a] += G * (suction * n_W[a] + (axes[a, 0] * xi[0] + axes[a, 1] * xi[1] + axes[a, 2] * xi[2]))
+    return out, f
+
+
+_quantise_c = jit.njit(_quantise)
+_period_c = jit.njit(_period)
+
+
 class PlantRealism:
     """The lab profile's terms, hooked into a ``SimPlant`` (built after its world, motors and
     wind direction).
@@ -195,6 +267,10 @@ class PlantRealism:
             raise ValueError(f"realism.timing.controller_jitter_s {self._jitter_s} s must be less than one controller "
                              f"period ({dt_cmd:.6g} s at onboard.rate_hz={cfg.onboard.rate_hz})")
         self._rng_ctrl = r_ctrl
+        # the period's thrusts and force (``period``) and the ESC steps (``quantise``) by one
+        # compiled call each where numba loads; False: the NumPy paths (the reference)
+        self.compiled = _period_c is not None
+        self._no_wall = (np.zeros((n, 3)), np.zeros(3), np.zeros(3), np.zeros((3, 3)))
 
     # ------------------------------------------------------------------ commands and rotors
 
@@ -202,6 +278,8 @@ class PlantRealism:
         """The thrusts the ESCs can command: rotor speeds on their steps [N]."""
         if not self._w_step:
             return thrusts
+        if self.compiled:
+            return _quantise_c(np.asarray(thrusts, dtype=float), self._k_f, self._w_step, *self._w_lim)
         w = np.sqrt(np.maximum(thrusts, 0.0) / self._k_f)
         w = np.minimum(np.maximum(np.round(w / self._w_step) * self._w_step, self._w_lim[0]), self._w_lim[1])
         return self._k_f * w * w
@@ -216,6 +294,29 @@ class PlantRealism:
         rc = self.config.rotors
         sag = max(0.0, 1.0 - rc.battery_sag_per_s * t) ** 2
         return self.error.k_f_factor * (1.0 + rc.thrust_noise_frac * self._thrust_noise.update()) * sag
+
+    def period(self, profile: np.ndarray, t: float, world) -> tuple[np.ndarray, np.ndarray]:
+        """The next command period at time ``t`` [s]: the model's thrust profile (n_steps, n)
+        [N] times :meth:`thrust_factors`, and :meth:`force_W` at its mean thrusts W [N]."""
+        if not self.compiled:
+            profile = profile * self.thrust_factors(t)
+            return profile, self.force_W(world, profile.mean(axis=0))
+        rc = self.config.rotors
+        sag = max(0.0, 1.0 - rc.battery_sag_per_s * t) ** 2
+        x = self._thrust_noise.update()
+        gust = self.dryden.update()
+        wall = self.wall
+        if wall is None:
+            r_B, p_face, n_W, axes = self._no_wall
+            xi, d_min, radius, suction = self._no_wall[1], 0.0, 0.0, 0.0
+        else:
+            r_B, p_face, n_W, axes = wall.r_B, wall.p_face, wall.n_W, wall._axes
+            xi, d_min, radius, suction = wall._xi.update(), wall.d_min, wall.R, wall.c.suction
+        d = world.data
+        return _period_c(np.ascontiguousarray(profile, dtype=float), self.error.k_f_factor, rc.thrust_noise_frac,
+                         x, sag, d.qpos, d.qvel, self.wind_mean, self._gust_axes, gust, self._rho_cda,
+                         rc.rotor_drag_per_s, self.mass_kg, self.hover_thrust_n, wall is not None, r_B, p_face, n_W,
+                         d_min, radius, suction, axes, xi)
 
     def force_W(self, world, thrusts: np.ndarray) -> np.ndarray:
         """The air's and the wall's force on the vehicle over the next period, W [N]."""

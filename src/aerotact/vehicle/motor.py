@@ -14,10 +14,40 @@ import math
 
 import numpy as np
 
+from aerotact import jit
 from aerotact.smallvec import min_max
 from aerotact.vehicle.params import VehicleModel
 
 __all__ = ["MotorModel"]
+
+
+def _late(omega, w_prev, w_cmd, tau, n_steps, dt, delay, k_f, thrusts):  # pragma: no cover - compiled
+    """:meth:`MotorModel._advance_late` in one compiled call: writes the thrust of each step
+    into ``thrusts`` (n_steps, n) [N] and returns the speeds after the period (n,) [rad/s]. The
+    same operations element by element as the NumPy path, with the exponentials of the
+    compiled runtime (NumPy's ``exp`` may differ in the last bit on some machines)."""
+    n = omega.shape[0]
+    after = np.empty(n)
+    for j in range(n):
+        w0 = omega[j]
+        wp = w_prev[j]
+        wc = w_cmd[j]
+        ta = tau[j]
+        w_d = wp + (w0 - wp) * math.exp(-delay / ta)
+        for k in range(n_steps + 1):
+            t = k * dt
+            if t < delay:
+                w = wp + (w0 - wp) * math.exp(-t / ta)
+            else:
+                w = wc + (w_d - wc) * math.exp(-max(t - delay, 0.0) / ta)
+            if k < n_steps:
+                thrusts[k, j] = k_f * w * w
+            else:
+                after[j] = w
+    return after
+
+
+_late_c = jit.njit(_late)
 
 
 class MotorModel:
@@ -43,6 +73,9 @@ class MotorModel:
         self.omega_cmd = self.omega.copy()
         self._omega_cmd_prev = self.omega_cmd
         self._decay_cache: dict[tuple[int, float], np.ndarray] = {}
+        # a late command's period by one compiled call (``_late``) where numba loads; False: the
+        # NumPy path (the reference)
+        self.compiled = _late_c is not None
 
     def command_thrusts(self, thrusts: np.ndarray) -> None:
         """Set the speed command from desired thrusts [N] (``w_cmd = sqrt(T / k_f)``).
@@ -86,6 +119,14 @@ class MotorModel:
     def _advance_late(self, n_steps: int, dt: float, delay_s: float) -> np.ndarray:
         if not (0.0 < delay_s < n_steps * dt):
             raise ValueError(f"command delay {delay_s!r} s must lie in [0, {n_steps * dt:.6g}) s (one command period)")
+        if self.compiled:
+            tau = self.tau_s  # (n,) per rotor in the lab profile (its model error), else one number
+            if type(tau) is not np.ndarray or tau.shape != self.omega.shape:
+                tau = np.full(self.omega.shape, tau, dtype=float)
+            thrusts = np.empty((n_steps, self.omega.shape[0]))
+            self.omega = _late_c(self.omega, self._omega_cmd_prev, self.omega_cmd, tau, n_steps, float(dt),
+                                 float(delay_s), self.k_f, thrusts)
+            return thrusts
         t = np.arange(n_steps + 1)[:, None] * dt
         w_prev, w_cmd = self._omega_cmd_prev, self.omega_cmd
         w_old = w_prev + (self.omega - w_prev) * np.exp(-t / self.tau_s)

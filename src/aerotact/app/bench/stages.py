@@ -303,16 +303,18 @@ def bench_hover(fx: Fixtures, ctx: BenchContext) -> None:
     ctx.result["flights"]["hover"] = _flight_entry(rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1)
 
 
-def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False):
+def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False, lab: bool = False):
     from aerotact.config import build_config
     from aerotact.sim import fly
+    from aerotact.sim.realism import EXPERIMENT_LAYER
 
     from aerotact.onboard.config import TextureConfig
 
     tex = {"model": texture_model}
     if "threaded" in TextureConfig.model_fields:  # (a tree before it, in benchmarks/ab.py: synchronous)
         tex["threaded"] = threaded
-    cfg = build_config({"onboard": {"force_source": "fused", "texture": tex}, "sim": {"seed": seed}})
+    cfg = build_config(*([EXPERIMENT_LAYER] if lab else []),
+                       {"onboard": {"force_source": "fused", "texture": tex}, "sim": {"seed": seed}})
     c0 = time.process_time()
     res = fly("push", cfg, estimator=fx.push_estimator)
     res.metrics["cpu_s"] = time.process_time() - c0  # building the plant and stack included
@@ -335,6 +337,25 @@ def bench_push(fx: Fixtures, ctx: BenchContext) -> None:
             cpus.append(res.metrics["cpu_s"])
     ctx.result["flights"]["push"] = _flight_entry(
         rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name,
+        mission_done=res.mission.get("phase") == "DONE")
+
+
+def bench_push_lab(fx: Fixtures, ctx: BenchContext) -> None:
+    """``push`` on the lab plant (``sim.realism.EXPERIMENT_LAYER``: model error, Dryden air,
+    rotor and wall aerodynamics, timing jitter), as the experiments, the demo and the sweeps
+    fly it; one core. No budget of its own: the plant's share of a flight's cost."""
+    est = fx.push_estimator
+    rtf, sim, wall, cpus = [], [], [], []
+    with pinned(ctx.cpu):
+        for r in range(ctx.flight_repeat):
+            ctx.progress(f"flight push on the lab plant {r + 1}/{ctx.flight_repeat}")
+            res, sim_s = _fly_push_once(fx, seed=r, lab=True)
+            rtf.append(res.metrics["real_time_factor"])
+            sim.append(sim_s)
+            wall.append(res.wall_s)
+            cpus.append(res.metrics["cpu_s"])
+    ctx.result["flights"]["push_lab"] = _flight_entry(
+        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name, realism="lab",
         mission_done=res.mission.get("phase") == "DONE")
 
 
@@ -446,6 +467,7 @@ GROUPS: dict[str, Callable[[Fixtures, BenchContext], None]] = {
     "texture": bench_texture,
     "hover": bench_hover,
     "push": bench_push,
+    "push_lab": bench_push_lab,
     "push_texture": bench_push_texture,
     "push_texture_int8": bench_push_texture_int8,
     "push_texture_2c": bench_push_texture_2c,
