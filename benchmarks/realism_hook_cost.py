@@ -1,5 +1,7 @@
-"""Per-call cost of the lab profile's plant hooks (thrusts, force, messages) and what they add
-per simulated second at the configured rates; prints one JSON object. Medians of --repeat."""
+"""Per-call cost of the lab profile's plant hooks (the ESC steps, the command period's thrust
+factors and force, the messages) and what they add per simulated second at the configured
+rates, with the NumPy paths of the first two beside them (``*_numpy``); prints one JSON object.
+Medians of --repeat."""
 
 import argparse
 import json

@@ -26,6 +26,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent.parent / "src"
 METRICS = ("force_rmse_n", "pos_rmse_mm", "force_rmse_meas_n", "contact_time_s")
+TOUR_METRICS = ("accuracy_per_step", "accuracy_post_contact", "time_to_correct_s_median", "contacts_reached", "sim_s")
 
 _RUNNER = """
 import json, sys
@@ -51,13 +52,39 @@ for source in a["sources"]:
 print(json.dumps(out))
 """
 
+# The demo's texture tour (lab plant, two passes, 11 s of force control a contact, fused), with
+# the given models, instead of the pushes.
+_TOUR_RUNNER = """
+import json, sys
+from aerotact.experiments.texture_recognition import run_texture_tour
+from aerotact.onboard.build import load_force_estimator
+from aerotact.sim.realism import EXPERIMENT_LAYER
+from aerotact.sim.scenarios import tour_config
+a = json.loads(sys.argv[1])
+est = load_force_estimator(a["force_model"])
+models = {"onboard": {"force_source": "fused", "tactile": {"force_model": a["force_model"]},
+                      "texture": {"model": a["tour"]}}}
+out = []
+for seed in a["seeds"]:
+    cfg = tour_config({"onboard": {"mission": {"force_time_s": 11.0}}}, EXPERIMENT_LAYER, models, passes=2)
+    summary, r = run_texture_tour(cfg.with_updates(sim={"seed": seed}), estimator=est)
+    m = {k: float("nan") if summary[k] is None else float(summary[k]) for k in a["metrics"]}
+    m.update(source="tour", seed=seed, aborted=bool(summary["aborted"]))
+    out.append(m)
+    sys.stderr.write(f"[{a['name']}] tour seed {seed}: {m['accuracy_per_step']:.4f} per step\\n")
+print(json.dumps(out))
+"""
 
-def _start(name: str, src: Path, seeds, sources, nice: int, lab: bool = False) -> subprocess.Popen:
+
+def _start(name: str, src: Path, seeds, sources, nice: int, lab: bool = False, tour: dict | None = None
+           ) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
-    arg = json.dumps({"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS), "lab": lab})
-    pre = (lambda: os.nice(nice)) if nice else None  # the child's niceness (no threads here)
-    return subprocess.Popen([sys.executable, "-c", _RUNNER, arg], env=env, stdout=subprocess.PIPE, text=True,
-                            preexec_fn=pre)  # noqa: PLW1509
+    arg = {"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS), "lab": lab}
+    if tour:
+        arg.update(tour, metrics=list(TOUR_METRICS))
+    pre = (lambda: os.nice(nice)) if nice else None  # the child's niceness
+    return subprocess.Popen([sys.executable, "-c", _TOUR_RUNNER if tour else _RUNNER, json.dumps(arg)], env=env,
+                            stdout=subprocess.PIPE, text=True, preexec_fn=pre)  # noqa: PLW1509
 
 
 def _finish(p: subprocess.Popen, name: str) -> list[dict]:
@@ -67,7 +94,7 @@ def _finish(p: subprocess.Popen, name: str) -> list[dict]:
     return json.loads(out)
 
 
-def _table(before: list[dict], after: list[dict], sources) -> dict:
+def _table(before: list[dict], after: list[dict], sources, metrics=METRICS) -> dict:
     res = {}
     for source in sources:
         b = {r["seed"]: r for r in before if r["source"] == source}
@@ -75,7 +102,7 @@ def _table(before: list[dict], after: list[dict], sources) -> dict:
         seeds = sorted(set(a) & set(b))
         row = {"seeds": seeds, "aborted_before": sum(b[s]["aborted"] for s in seeds),
                "aborted_after": sum(a[s]["aborted"] for s in seeds)}
-        for k in METRICS:
+        for k in metrics:
             vb, va = [b[s][k] for s in seeds], [a[s][k] for s in seeds]
             d = [x - y for x, y in zip(va, vb)]
             sd_b = statistics.stdev(vb) if len(vb) > 1 else math.nan
@@ -100,16 +127,26 @@ def main() -> None:
     ap.add_argument("--nice", type=int, default=5)
     ap.add_argument("--lab", action="store_true", help="Fly the lab plant (sim.realism.EXPERIMENT_LAYER), as the "
                     "experiments and the demo do; default: the ideal plant.")
+    ap.add_argument("--tour", metavar="TEXTURE.onnx", default=None, help="Fly the demo's texture tour instead "
+                    "(lab plant, two passes, fused) with this texture model and --force-model.")
+    ap.add_argument("--force-model", default=None, help="The tour's force model (.force), e.g. the demo's "
+                    "runs/cache/quick/force_knn.force.")
     a = ap.parse_args()
+    if a.tour and not a.force_model:
+        ap.error("--tour needs --force-model")
+    tour = {"tour": str(Path(a.tour).resolve()), "force_model": str(Path(a.force_model).resolve())} if a.tour else None
+    sources = ["tour"] if tour else a.sources
     seeds = list(range(a.seeds))
     runs = [("before", a.base), ("after", a.after)]
     if a.jobs == 2:
-        procs = [_start(name, src, seeds, a.sources, a.nice, a.lab) for name, src in runs]
+        procs = [_start(name, src, seeds, a.sources, a.nice, a.lab, tour) for name, src in runs]
         before, after = (_finish(p, name) for p, (name, _) in zip(procs, runs))
     else:
-        before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab), name) for name, src in runs)
-    print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds, "lab": a.lab,
-                      "table": _table(before, after, a.sources)}, indent=1))
+        before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab, tour), name)
+                         for name, src in runs)
+    print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds, "lab": a.lab or bool(tour),
+                      "tour": tour, "table": _table(before, after, sources, TOUR_METRICS if tour else METRICS)},
+                     indent=1))
 
 
 if __name__ == "__main__":

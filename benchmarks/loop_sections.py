@@ -1,0 +1,90 @@
+"""Where a push flight's wall time goes, by the closed loop's sections, without a profiler.
+
+A sampling profiler (``profile_push.py``) inflates code that makes many small calls; this
+wraps only the loop's own calls (the plant's ``sense``, ``apply``, ``advance``, ``truth``,
+``crash``; the stack's ``receive`` and ``step``; the recorder's ``record`` and ``tactile``)
+with a clock each (a Python call and two clock reads more per call, some 5,000 calls a
+simulated second) and flies the real ``sim.fly``. ``sense`` is split into the command ticks (where the 30 Hz camera frames
+fall) and the others. The first flight of the process warms numba's kernels and is not
+counted. Prints one JSON object: per section the seconds, the share of the flight's wall
+time, the calls and the microseconds a call::
+
+    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/loop_sections.py [--lab] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+
+
+def _timed(cls, name: str, acc: dict, calls: dict, key=None):
+    """Replace ``cls.name`` with a wrapper adding its wall time to ``acc[key(args)]``."""
+    fn = getattr(cls, name)
+    pc = time.perf_counter
+
+    def wrapper(self, *args, **kwargs):
+        t0 = pc()
+        out = fn(self, *args, **kwargs)
+        k = name if key is None else key(self, *args)
+        acc[k] += pc() - t0
+        calls[k] += 1
+        return out
+
+    setattr(cls, name, wrapper)
+    return fn
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--force-model", default=None)
+    a = ap.parse_args()
+
+    from aerotact.app.bench import Fixtures
+    from aerotact.config import build_config
+    from aerotact.onboard.stack import OnboardStack
+    from aerotact.sim import fly
+    from aerotact.sim.plant import SimPlant
+    from aerotact.sim.realism import EXPERIMENT_LAYER
+    from aerotact.sim.recorder import FlightRecorder
+
+    fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[sections] {m}\n"))
+    try:
+        est = fx.push_estimator
+        cfg = build_config(*([EXPERIMENT_LAYER] if a.lab else []),
+                           {"onboard": {"force_source": "fused"}, "sim": {"seed": a.seed}})
+        fly("push", cfg, estimator=est)  # warm-up: numba's kernels, caches
+        acc: dict = defaultdict(float)
+        calls: dict = defaultdict(int)
+        originals = [
+            (SimPlant, "sense", _timed(SimPlant, "sense", acc, calls,
+                                       key=lambda p, k, t: "sense (command ticks)" if k % p.command_divisor == 0
+                                       else "sense (other ticks)")),
+            *((c, n, _timed(c, n, acc, calls)) for c, n in ((SimPlant, "apply"), (SimPlant, "advance"),
+                                                          (SimPlant, "truth"), (SimPlant, "crash"),
+                                                          (OnboardStack, "receive"), (OnboardStack, "step"),
+                                                          (FlightRecorder, "record"), (FlightRecorder, "tactile"))),
+        ]
+        try:
+            res = fly("push", cfg, estimator=est)
+        finally:
+            for cls, name, fn in originals:
+                setattr(cls, name, fn)
+    finally:
+        fx.close()
+    wall, sim = res.wall_s, float(res.data["t"][-1])
+    sections = {k: {"s": v, "share": v / wall, "calls": calls[k], "us_per_call": 1e6 * v / max(calls[k], 1)}
+                for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
+    rest = wall - sum(acc.values())
+    print(json.dumps({"plant": "lab" if a.lab else "ideal", "seed": a.seed, "sim_s": sim, "wall_s": wall,
+                      "real_time_factor": sim / wall, "sections": sections,
+                      "loop_and_clocks": {"s": rest, "share": rest / wall}}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
