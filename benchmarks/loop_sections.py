@@ -4,10 +4,10 @@ A sampling profiler (``profile_push.py``) inflates code that makes many small ca
 wraps only the loop's own calls (the plant's ``sense``, ``apply``, ``advance``, ``truth``,
 ``crash``; the stack's ``receive`` and ``step``; the recorder's ``record`` and ``tactile``)
 with a clock each (a Python call and two clock reads more per call, some 5,000 calls a
-simulated second) and flies the real ``sim.fly``. ``sense`` is split into the command ticks (where the 30 Hz camera frames
-fall) and the others. The first flight of the process warms numba's kernels and is not
-counted. Prints one JSON object: per section the seconds, the share of the flight's wall
-time, the calls and the microseconds a call::
+simulated second) and flies the real ``sim.fly``. ``sense`` is split into the command ticks
+(where the 30 Hz camera frames fall) and the others. The first flight of the process warms
+numba's kernels and is not counted. Prints one JSON object: per section the seconds, the share
+of the flight's wall time, the calls and the microseconds a call::
 
     OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/loop_sections.py [--lab] [--seed 0]
 """

@@ -1,5 +1,6 @@
-"""Push flights' statistics over seeds, before and after a change that moves results at the
-rounding level: the same flights on two source trees, paired by seed.
+"""Flights' statistics over seeds, before and after a change that moves results at the
+rounding level: the same flights on two source trees, paired by seed (push flights, or with
+``--tour`` the demo's texture tour).
 
 Each tree flies the default push mission (the ideal plant; ``--lab``: the lab plant) for
 every seed and force source in a fresh process of its own (``PYTHONPATH`` = that tree; both
@@ -34,9 +35,11 @@ from aerotact.config import build_config
 from aerotact.datasets.force import generate_split
 from aerotact.perception.force import KnnEstimator
 from aerotact.sim import fly
-from aerotact.sim.realism import EXPERIMENT_LAYER
 a = json.loads(sys.argv[1])
-layers = [EXPERIMENT_LAYER] if a.get("lab") else []
+layers = []
+if a.get("lab"):  # (imported only then: a baseline tree from before the realism profiles has none)
+    from aerotact.sim.realism import EXPERIMENT_LAYER
+    layers = [EXPERIMENT_LAYER]
 sp, _ = generate_split(150, seed=11)
 est = KnnEstimator(k=10).fit(sp.features, sp.forces)
 est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
@@ -128,7 +131,8 @@ def main() -> None:
     ap.add_argument("--lab", action="store_true", help="Fly the lab plant (sim.realism.EXPERIMENT_LAYER), as the "
                     "experiments and the demo do; default: the ideal plant.")
     ap.add_argument("--tour", metavar="TEXTURE.onnx", default=None, help="Fly the demo's texture tour instead "
-                    "(lab plant, two passes, fused) with this texture model and --force-model.")
+                    "(lab plant, two passes, fused; --sources does not apply) with this texture model and "
+                    "--force-model.")
     ap.add_argument("--force-model", default=None, help="The tour's force model (.force), e.g. the demo's "
                     "runs/cache/quick/force_knn.force.")
     a = ap.parse_args()

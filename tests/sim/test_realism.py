@@ -189,7 +189,8 @@ def test_the_compiled_esc_steps_equal_the_numpy_ones_bit_for_bit():
 def test_a_compiled_lab_period_equals_the_numpy_path(wall):
     """``PlantRealism.period`` compiled against its NumPy path, plant against plant from the same
     seed, near the wall (its suction and wash) and away from it, tilted and moving: the thrust
-    profile bit for bit, the force to the rounding level (its small products in index order)."""
+    profile bit for bit, the force to the rounding level (its small products in index order).
+    The motors run the same path on both plants."""
     layer = {**LAB, "world": {"wall": {"enabled": wall}}}
     rng = np.random.default_rng(2)
     plants = []
@@ -198,7 +199,7 @@ def test_a_compiled_lab_period_equals_the_numpy_path(wall):
         p = SimPlant(cfg, 5, (1.4, 0.2, 1.5), np.eye(3), airborne=True, contact_sensors=False)
         if not p.realism.compiled:
             pytest.skip("numba does not load here: only the NumPy path runs")
-        p.realism.compiled = p.motors.compiled = compiled
+        p.realism.compiled = compiled  # the motors compiled on both: their exp is tested in test_motor.py
         plants.append(p)
     a, b = plants
     assert (a.realism.wall is not None) == wall
