@@ -35,6 +35,7 @@ from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.sim.aero import RotorAeroConfig, WallEffectConfig, rotor_drag_force
 from aerotact.sim.turbulence import DrydenConfig
+from aerotact.so3 import quat_to_R_wxyz
 from aerotact.types import MocapSample
 from aerotact.vehicle.tolerances import ToleranceConfig
 
@@ -169,17 +170,7 @@ def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes,
             out[k, i] = v
             acc = v if k == 0 else acc + v  # NumPy's mean over axis 0: the rows added in order
         mean[i] = acc / n_steps
-    qw, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
-    R = np.empty((3, 3))  # so3.quat_to_R's products
-    R[0, 0] = 1 - 2 * (qy * qy + qz * qz)
-    R[0, 1] = 2 * (qx * qy - qw * qz)
-    R[0, 2] = 2 * (qx * qz + qw * qy)
-    R[1, 0] = 2 * (qx * qy + qw * qz)
-    R[1, 1] = 1 - 2 * (qx * qx + qz * qz)
-    R[1, 2] = 2 * (qy * qz - qw * qx)
-    R[2, 0] = 2 * (qx * qz - qw * qy)
-    R[2, 1] = 2 * (qy * qz + qw * qx)
-    R[2, 2] = 1 - 2 * (qx * qx + qy * qy)
+    R = _quat_to_R_c(qpos[3], qpos[4], qpos[5], qpos[6])  # World.vehicle_state's R
     v_rel = np.empty(3)
     for a in range(3):
         v_rel[a] = qvel[a] - (wind_mean[a] + (gust_axes[a, 0] * gust[0] + gust_axes[a, 1] * gust[1]
@@ -208,7 +199,8 @@ def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes,
 
 
 _quantise_c = jit.njit(_quantise)
-_period_c = jit.njit(_period)
+_quat_to_R_c = jit.njit(quat_to_R_wxyz)
+_period_c = jit.njit(_period) if _quat_to_R_c is not None else None
 
 
 class PlantRealism:
@@ -270,7 +262,8 @@ class PlantRealism:
         # the period's thrusts and force (``period``) and the ESC steps (``quantise``) by one
         # compiled call each where numba loads; False: the NumPy paths (the reference)
         self.compiled = _period_c is not None
-        self._no_wall = (np.zeros((n, 3)), np.zeros(3), np.zeros(3), np.zeros((3, 3)))
+        # the wall's arguments of the compiled period when there is no wall (its term is skipped)
+        self._no_wall = (np.zeros((n, 3)), np.zeros(3), np.zeros(3), np.zeros((3, 3)), np.zeros(3), 0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ commands and rotors
 
@@ -292,8 +285,11 @@ class PlantRealism:
         """Per-rotor factor on the model's thrust over the next command period: the rotor's
         own thrust coefficient, its fluctuation and the battery sag."""
         rc = self.config.rotors
-        sag = max(0.0, 1.0 - rc.battery_sag_per_s * t) ** 2
-        return self.error.k_f_factor * (1.0 + rc.thrust_noise_frac * self._thrust_noise.update()) * sag
+        return self.error.k_f_factor * (1.0 + rc.thrust_noise_frac * self._thrust_noise.update()) * self._sag(t)
+
+    def _sag(self, t: float) -> float:
+        """The battery sag's factor on every rotor's thrust at time ``t`` [s]."""
+        return max(0.0, 1.0 - self.config.rotors.battery_sag_per_s * t) ** 2
 
     def period(self, profile: np.ndarray, t: float, world) -> tuple[np.ndarray, np.ndarray]:
         """The next command period at time ``t`` [s]: the model's thrust profile (n_steps, n)
@@ -302,13 +298,12 @@ class PlantRealism:
             profile = profile * self.thrust_factors(t)
             return profile, self.force_W(world, profile.mean(axis=0))
         rc = self.config.rotors
-        sag = max(0.0, 1.0 - rc.battery_sag_per_s * t) ** 2
+        sag = self._sag(t)
         x = self._thrust_noise.update()
         gust = self.dryden.update()
         wall = self.wall
         if wall is None:
-            r_B, p_face, n_W, axes = self._no_wall
-            xi, d_min, radius, suction = self._no_wall[1], 0.0, 0.0, 0.0
+            r_B, p_face, n_W, axes, xi, d_min, radius, suction = self._no_wall
         else:
             r_B, p_face, n_W, axes = wall.r_B, wall.p_face, wall.n_W, wall._axes
             xi, d_min, radius, suction = wall._xi.update(), wall.d_min, wall.R, wall.c.suction

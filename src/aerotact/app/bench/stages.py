@@ -325,37 +325,30 @@ def bench_push(fx: Fixtures, ctx: BenchContext) -> None:
     """The push mission in full-image mode: every camera frame (30 Hz) rendered, tracked and
     turned into a force (knn), contact detection from the marker field, fused with the F/T;
     one core."""
-    est = fx.push_estimator  # build before pinning: not part of the flight
-    rtf, sim, wall, cpus = [], [], [], []
-    with pinned(ctx.cpu):
-        for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight push {r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r)
-            rtf.append(res.metrics["real_time_factor"])
-            sim.append(sim_s)
-            wall.append(res.wall_s)
-            cpus.append(res.metrics["cpu_s"])
-    ctx.result["flights"]["push"] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name,
-        mission_done=res.mission.get("phase") == "DONE")
+    _push(fx, ctx, "push")
 
 
 def bench_push_lab(fx: Fixtures, ctx: BenchContext) -> None:
     """``push`` on the lab plant (``sim.realism.EXPERIMENT_LAYER``: model error, Dryden air,
     rotor and wall aerodynamics, timing jitter), as the experiments, the demo and the sweeps
     fly it; one core. No budget of its own: the plant's share of a flight's cost."""
-    est = fx.push_estimator
+    _push(fx, ctx, "push_lab", lab=True)
+
+
+def _push(fx: Fixtures, ctx: BenchContext, entry: str, lab: bool = False) -> None:
+    est = fx.push_estimator  # build before pinning: not part of the flight
     rtf, sim, wall, cpus = [], [], [], []
     with pinned(ctx.cpu):
         for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight push on the lab plant {r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r, lab=True)
+            ctx.progress(f"flight {'push on the lab plant' if lab else 'push'} {r + 1}/{ctx.flight_repeat}")
+            res, sim_s = _fly_push_once(fx, seed=r, lab=lab)
             rtf.append(res.metrics["real_time_factor"])
             sim.append(sim_s)
             wall.append(res.wall_s)
             cpus.append(res.metrics["cpu_s"])
-    ctx.result["flights"]["push_lab"] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name, realism="lab",
+    extra = {"realism": "lab"} if lab else {}
+    ctx.result["flights"][entry] = _flight_entry(
+        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name, **extra,
         mission_done=res.mission.get("phase") == "DONE")
 
 
