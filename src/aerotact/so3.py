@@ -14,7 +14,6 @@ __all__ = [
     "hat",
     "vee",
     "quat_to_R",
-    "quat_to_R_wxyz",
     "R_to_quat",
     "rpy_to_R",
     "R_to_rpy",
@@ -51,11 +50,7 @@ def quat_to_R(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
     # in Python floats: the same products as on NumPy scalars, at a fraction of their cost (the
     # physics' attitude is converted several times a tick)
-    return quat_to_R_wxyz(*floats(q, 4))
-
-
-def quat_to_R_wxyz(w: float, x: float, y: float, z: float) -> np.ndarray:
-    """:func:`quat_to_R` of the unit quaternion ``(w, x, y, z)`` given as Python floats."""
+    w, x, y, z = floats(q, 4)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
