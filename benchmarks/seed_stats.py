@@ -5,7 +5,7 @@ rounding level: the same flights on two source trees, paired by seed (push fligh
 Each tree flies the default push mission (the ideal plant; ``--lab``: the lab plant) for
 every seed and force source in a fresh process of its own (``PYTHONPATH`` = that tree; both
 trees at once with ``--jobs 2``), with a kNN (K = 10) fitted in that tree on 150 simulated
-presses (seed 11: the golden flights' model), and reports per flight the force RMSE and the
+presses (seed 11: the golden flights' model; ``--force-model``: that model file), and reports per flight the force RMSE and the
 position RMSE. Prints one JSON object: per source and metric, each tree's mean and seed-to-seed
 std, the paired differences (after - before) with their mean and standard error, and whether
 the mean difference lies within the seed-to-seed std::
@@ -40,9 +40,13 @@ layers = []
 if a.get("lab"):  # (imported only then: a baseline tree from before the realism profiles has none)
     from aerotact.sim.realism import EXPERIMENT_LAYER
     layers = [EXPERIMENT_LAYER]
-sp, _ = generate_split(150, seed=11)
-est = KnnEstimator(k=10).fit(sp.features, sp.forces)
-est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
+if a.get("force_model"):  # a calibrated model (e.g. the paper's kNN on 10,000 presses), loaded in this tree
+    from aerotact.onboard.build import load_force_estimator
+    est = load_force_estimator(a["force_model"])
+else:
+    sp, _ = generate_split(150, seed=11)
+    est = KnnEstimator(k=10).fit(sp.features, sp.forces)
+    est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
 out = []
 for source in a["sources"]:
     for seed in a["seeds"]:
@@ -79,10 +83,11 @@ print(json.dumps(out))
 """
 
 
-def _start(name: str, src: Path, seeds, sources, nice: int, lab: bool = False, tour: dict | None = None
-           ) -> subprocess.Popen:
+def _start(name: str, src: Path, seeds, sources, nice: int, lab: bool = False, tour: dict | None = None,
+           force_model: str | None = None) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
-    arg = {"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS), "lab": lab}
+    arg = {"name": name, "seeds": seeds, "sources": sources, "metrics": list(METRICS), "lab": lab,
+           "force_model": force_model}
     if tour:
         arg.update(tour, metrics=list(TOUR_METRICS))
     pre = (lambda: os.nice(nice)) if nice else None  # the child's niceness
@@ -133,23 +138,25 @@ def main() -> None:
     ap.add_argument("--tour", metavar="TEXTURE.onnx", default=None, help="Fly the demo's texture tour instead "
                     "(lab plant, two passes, fused; --sources does not apply) with this texture model and "
                     "--force-model.")
-    ap.add_argument("--force-model", default=None, help="The tour's force model (.force), e.g. the demo's "
-                    "runs/cache/quick/force_knn.force.")
+    ap.add_argument("--force-model", default=None, help="The force model (.force) of the pushes (default: the "
+                    "golden flights' kNN, K = 10 on 150 presses, fitted in each tree) or of the tour (required "
+                    "there), e.g. the demo's runs/cache/quick/force_knn.force.")
     a = ap.parse_args()
     if a.tour and not a.force_model:
         ap.error("--tour needs --force-model")
-    tour = {"tour": str(Path(a.tour).resolve()), "force_model": str(Path(a.force_model).resolve())} if a.tour else None
+    model = str(Path(a.force_model).resolve()) if a.force_model else None
+    tour = {"tour": str(Path(a.tour).resolve()), "force_model": model} if a.tour else None
     sources = ["tour"] if tour else a.sources
     seeds = list(range(a.seeds))
     runs = [("before", a.base), ("after", a.after)]
     if a.jobs == 2:
-        procs = [_start(name, src, seeds, a.sources, a.nice, a.lab, tour) for name, src in runs]
+        procs = [_start(name, src, seeds, a.sources, a.nice, a.lab, tour, model) for name, src in runs]
         before, after = (_finish(p, name) for p, (name, _) in zip(procs, runs))
     else:
-        before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab, tour), name)
+        before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab, tour, model), name)
                          for name, src in runs)
     print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds, "lab": a.lab or bool(tour),
-                      "tour": tour, "table": _table(before, after, sources, TOUR_METRICS if tour else METRICS)},
+                      "tour": tour, "force_model": model, "table": _table(before, after, sources, TOUR_METRICS if tour else METRICS)},
                      indent=1))
 
 

@@ -29,13 +29,21 @@ def _data(n, seed):
     return D.reshape(n, 78), F, ref
 
 
-def test_fast_single_frame_knn_equals_scikit_learn():
+def test_knn_equals_scikit_learns_and_one_frame_equals_a_batch():
+    from sklearn.neighbors import KNeighborsRegressor
+
     X, F, _ = _data(600, 0)
     m = KnnEstimator(k=50).fit(X, F)
     Xq, _, _ = _data(20, 1)
-    batch = m.predict(Xq).force  # scikit-learn path
-    single = np.vstack([m.predict(x).force for x in Xq])  # float32 brute-force path
-    np.testing.assert_allclose(single, batch, atol=1e-9)
+    batch = m.predict(Xq)
+    single = [m.predict(x) for x in Xq]
+    # the same neighbours frame by frame and in a batch: the same numbers, bit for bit
+    assert np.vstack([p.force for p in single]).tobytes() == batch.force.tobytes()
+    assert np.vstack([p.std for p in single]).tobytes() == batch.std.tobytes()
+    # an independent search (scikit-learn's tree) finds the same neighbours: the same mean force
+    sk = KNeighborsRegressor(n_neighbors=50).fit(X, F)
+    np.testing.assert_allclose(batch.force, sk.predict(Xq), rtol=0, atol=1e-12)
+    assert [sorted(m.neighbours(x)) for x in Xq] == [sorted(i) for i in sk.kneighbors(Xq, return_distance=False)]
 
 
 @pytest.mark.parametrize("name", list(ESTIMATORS))

@@ -10,9 +10,9 @@ Estimators (one interface: ``fit(features, forces)`` / ``predict(features)``):
 
 - ``knn``: the paper's. Euclidean kNN on the raw feature, K = 50, uniform weights; the
   uncertainty is the spread of the neighbours' forces (``std / sqrt(K)`` is the error of
-  their mean; we report the plain std, which also carries the label noise). Fitted with
-  scikit-learn's ``KNeighborsRegressor``; the online single-frame path is an exact float32
-  brute-force search (same neighbours), 5-10x faster than scikit-learn's per-call overhead.
+  their mean; we report the plain std, which also carries the label noise). The search
+  (``perception.nearest``) is exact, for one frame and for a batch alike, and pruned by a
+  principal-subspace bound: a frame against 10,000 presses computes some 70 distances.
 - ``knn_weighted``: kNN on standardised features with inverse-distance weights and K chosen
   by cross-validation on the training set.
 - ``ridge``: ridge regression on physically motivated features: mean motion (shear),
@@ -174,6 +174,11 @@ class ForceEstimator(ABC):
 class KnnEstimator(ForceEstimator):
     """The paper's kNN: K nearest training samples (Euclidean, raw feature), mean force.
 
+    The search is exact (:class:`~aerotact.perception.nearest.NearestTable`: float64 squared
+    distances summed in column order, ties to the lower training index), pruned by a bound so
+    that a 10,000-press table costs a frame some 70 distances, not 10,000; the same neighbours
+    for one frame and for a batch, on every machine.
+
     Parameters
     ----------
     k : int
@@ -197,14 +202,12 @@ class KnnEstimator(ForceEstimator):
         self._table(X, F)
 
     def _table(self, X: np.ndarray, F: np.ndarray) -> None:
-        """The training table and its search structures (deterministic in ``X`` and ``F``)."""
-        from sklearn.neighbors import KNeighborsRegressor
+        """The training table and its search structure (deterministic in ``X`` and ``F``)."""
+        from aerotact.perception.nearest import NearestTable
 
-        self.sk = KNeighborsRegressor(n_neighbors=self.k, weights="uniform").fit(X, F)
         self._X = X
-        self._X32 = np.ascontiguousarray(X, dtype=np.float32)
-        self._sq = (self._X32.astype(np.float64) ** 2).sum(axis=1)
-        self._F = F
+        self._nearest = NearestTable(X)
+        self._F = np.ascontiguousarray(F, dtype=np.float64)
 
     def _state(self) -> dict[str, np.ndarray]:
         return {"X": self._X, "F": self._F}
@@ -213,19 +216,18 @@ class KnnEstimator(ForceEstimator):
         self._table(arrays["X"], arrays["F"])
 
     def neighbours(self, x: np.ndarray) -> np.ndarray:
-        """Indices of the K nearest training samples of one feature vector (exact search)."""
-        x32 = np.asarray(x, dtype=np.float32)
-        # |X - x|^2 = |X|^2 - 2 X.x + |x|^2; the last term does not change the ranking.
-        d = self._sq - 2.0 * (self._X32 @ x32).astype(np.float64)
-        return np.argpartition(d, self.k - 1)[: self.k]
+        """Indices (K,) of the K nearest training samples of one feature vector (2N,), nearest
+        first (exact search; ties to the lower index)."""
+        return self._nearest.query(x, self.k)
 
     def _predict(self, X: np.ndarray) -> ForcePrediction:
-        if X.shape[0] == 1:
-            idx = self.neighbours(X[0])[None, :]
-        else:
-            idx = self.sk.kneighbors(X, return_distance=False)
-        nb = self._F[idx]  # (n, k, 3)
-        return ForcePrediction(nb.mean(axis=1), nb.std(axis=1))
+        # the mean and the spread of the neighbours' forces, one frame at a time (as NumPy's
+        # mean and std compute them): a frame alone and in a batch give the same bits
+        if X.shape[0] == 1:  # the onboard path: one frame
+            m, s = self._nearest.mean_std(X[0], self.k, self._F)
+            return ForcePrediction(m[None], s[None])
+        rows = [self._nearest.mean_std(x, self.k, self._F) for x in X]
+        return ForcePrediction(np.stack([m for m, _ in rows]), np.stack([s for _, s in rows]))
 
 
 class _Standardised(ForceEstimator):
