@@ -76,6 +76,17 @@ def test_bad_queries_are_refused():
         T.query(np.zeros(78), 101)
     with pytest.raises(ValueError, match=r"\(n, d\)"):
         NearestTable(np.zeros(78))
+    for bad in (np.nan, np.inf, -np.inf):  # refused, never searched (a NaN bound passes no threshold)
+        x = np.zeros(78)
+        x[7] = bad
+        with pytest.raises(ValueError, match=f"{bad} at 7; allowed: finite"):
+            T.query(x, 5)
+        with pytest.raises(ValueError, match=f"{bad} at 7; allowed: finite"):
+            T.mean_std(x, 5, np.zeros((100, 3)))
+    X = np.zeros((10, 4))
+    X[3, 2] = np.nan
+    with pytest.raises(ValueError, match="nan at row 3, column 2"):
+        NearestTable(X)
 
 
 @pytest.mark.parametrize("compiled", [True, False])
@@ -87,3 +98,15 @@ def test_mean_and_std_are_numpys_of_the_neighbours(compiled):
         m, s = T.mean_std(x, 50, F)
         nb = F[nearest_numpy(X, x, 50)]
         assert m.tobytes() == nb.mean(axis=0).tobytes() and s.tobytes() == nb.std(axis=0).tobytes()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_bound_that_passes_too_few_presses_falls_back_to_all_of_them(compiled):
+    # the remainders' lengths made far too large: every bound exceeds the threshold, so the
+    # guard computes every distance, and the result is still the brute force's
+    X = _manifold(300, 3)
+    T = NearestTable(X, compiled=compiled)
+    T.rho[:] = 1e6
+    rng = np.random.default_rng(2)
+    for x in X[rng.integers(0, 300, 5)] + rng.normal(0, 0.1, (5, 78)):
+        assert T.query(x, 20).tolist() == nearest_numpy(X, x, 20).tolist()

@@ -209,7 +209,9 @@ def _search(X, ZT, rho, mu, V, x, k, scale, warm, n_warm, cand_d, cand_i, lb, ou
         tau = min(tau, t_k)
         c = _collect(lb, tau + margin, cand_i)
     if c < k:  # never with a sound bound (the k presses within tau pass); a guard: all of them
-        c = _collect(lb, np.inf, cand_i)
+        for i in range(n):
+            cand_i[i] = i
+        c = n
     for q in range(c):
         cand_d[q] = _exact(X, x, cand_i[q])
     order = np.argsort(cand_d[:c], kind="mergesort")  # stable: ties keep the lower index first
@@ -275,6 +277,9 @@ class NearestTable:
         X = np.ascontiguousarray(X, dtype=np.float64)
         if X.ndim != 2 or X.shape[0] < 1:
             raise ValueError(f"the table must be (n, d) with n >= 1, got shape {X.shape}")
+        if not np.isfinite(X).all():
+            bad = np.argwhere(~np.isfinite(X))[0]
+            raise ValueError(f"the table holds {X[tuple(bad)]} at row {bad[0]}, column {bad[1]}; allowed: finite values")
         self.X = X
         self.compiled = bool(compiled) and _search_c is not None
         self.mu = X.mean(axis=0)
@@ -299,6 +304,9 @@ class NearestTable:
             raise ValueError(f"the query has {xq.shape[0]} values; the table's rows have {dim}")
         if not 1 <= k <= n:
             raise ValueError(f"k={k}; allowed: 1 to the table's {n} rows")
+        if not np.isfinite(xq).all():
+            j = int(np.flatnonzero(~np.isfinite(xq))[0])
+            raise ValueError(f"the query holds {xq[j]} at {j}; allowed: finite values")
         return xq
 
     def _warm_for(self, k: int) -> tuple[np.ndarray, int]:
