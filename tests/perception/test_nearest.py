@@ -76,6 +76,15 @@ def test_bad_queries_are_refused():
         T.query(np.zeros(78), 101)
     with pytest.raises(ValueError, match=r"\(n, d\)"):
         NearestTable(np.zeros(78))
+    with pytest.raises(ValueError, match=r"\(n, d\)"):
+        NearestTable(np.zeros((5, 0)))
+    with pytest.raises(ValueError, match=r"shape \(6, 13\); allowed: \(78,\)"):
+        T.query(np.zeros((6, 13)), 3)
+    with pytest.raises(ValueError, match="k=2.0; allowed: a whole number"):
+        T.query(np.zeros(78), 2.0)
+    for F in (np.zeros((10, 3)), np.zeros((100, 2)), np.zeros((100, 4))):
+        with pytest.raises(ValueError, match=r"F has shape .*; allowed: \(100, 3\)"):
+            T.mean_std(np.zeros(78), 5, F)
     for bad in (np.nan, np.inf, -np.inf):  # refused, never searched (a NaN bound passes no threshold)
         x = np.zeros(78)
         x[7] = bad
@@ -110,3 +119,42 @@ def test_a_bound_that_passes_too_few_presses_falls_back_to_all_of_them(compiled)
     rng = np.random.default_rng(2)
     for x in X[rng.integers(0, 300, 5)] + rng.normal(0, 0.1, (5, 78)):
         assert T.query(x, 20).tolist() == nearest_numpy(X, x, 20).tolist()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_table_and_its_hint_are_its_own(compiled):
+    # the caller's arrays are theirs: changing the table given, or a result returned, does not
+    # reach the next query (the hint is indexed unchecked in the compiled search)
+    X = _manifold(500, 6)
+    Y = X.copy()
+    T = NearestTable(Y, compiled=compiled)
+    Y[:250] += 100.0
+    x = X[3] + 0.01
+    idx = T.query(x, 20)
+    assert idx.tolist() == nearest_numpy(X, x, 20).tolist()
+    idx[:] = 10**12
+    assert T.query(x, 20).tolist() == nearest_numpy(X, x, 20).tolist()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_any_magnitude_gives_the_brute_force_neighbours(compiled):
+    # the bound works on the table scaled by a power of two: float32 coordinates that would
+    # overflow (above ~1.8e19 their squares do) or fall into the subnormals (~1e-22) do not occur
+    X = np.array([[-1e20, 0.0], [1e20, 0.0], [0.0, -1e19], [1.9e19, 1e19]])
+    assert NearestTable(X, n_directions=1, compiled=compiled).query(np.array([0.0, 1e19]), 1).tolist() == [3]
+    X = np.array([[-3e38, 0.0], [3e38, 0.0], [-3e38, 0.0], [3e38, 0.0], [0.0, 5e38]])  # beyond float32
+    assert NearestTable(X, n_directions=1, compiled=compiled).query(X[4], 1).tolist() == [4]
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        n, d = int(rng.integers(2, 60)), int(rng.integers(1, 9))
+        X = rng.normal(0, 1, (n, d)) * 10.0 ** rng.choice([0, 10, 19, 20, 38, 39, 150, 160, -22, -44], size=(n, 1))
+        queries = [X[rng.integers(0, n)], X[rng.integers(0, n)] * 1.0001, rng.normal(0, 1, d) * 10.0 ** rng.choice([0, 19, 39])]
+        T = NearestTable(X, n_directions=int(rng.integers(1, 4)), compiled=compiled)
+        for x in [q for q in queries for _ in range(2)]:  # each twice: the last result's threshold
+            for k in {1, max(1, n // 3), n}:
+                assert T.query(x, k).tolist() == nearest_numpy(X, x, k).tolist()
+    X = rng.normal(0, 1, (300, 3)) * 1e-22
+    T = NearestTable(X, n_directions=2, compiled=compiled)
+    for x in X[:20] + rng.normal(0, 1e-23, (20, 3)):
+        for _ in range(2):
+            assert T.query(x, 1).tolist() == nearest_numpy(X, x, 1).tolist()

@@ -205,8 +205,8 @@ class KnnEstimator(ForceEstimator):
         """The training table and its search structure (deterministic in ``X`` and ``F``)."""
         from aerotact.perception.nearest import NearestTable
 
-        self._X = X
         self._nearest = NearestTable(X)
+        self._X = self._nearest.X  # the table's own float64 copy (saved as the model's X)
         self._F = np.ascontiguousarray(F, dtype=np.float64)
 
     def _state(self) -> dict[str, np.ndarray]:
