@@ -9,7 +9,14 @@ simulated second) and flies the real ``sim.fly``. ``sense`` is split into the co
 numba's kernels and is not counted. Prints one JSON object: per section the seconds, the share
 of the flight's wall time, the calls and the microseconds a call::
 
-    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/loop_sections.py [--lab] [--seed 0]
+    OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/loop_sections.py [--lab] [--seed 0] [--stack]
+
+``--stack`` also clocks the blocks inside the stack's ``step`` (``inside_step``: the state,
+contact-force, supervisor and telemetry steps of ``OnboardStack``, the tactile pipeline, the
+hybrid controller, the mission, the supervisor's checks, the fusion's updates, the F/T
+compensation). Those nest (the tactile pipeline and the fusion run inside the contact-force
+step), so their shares overlap each other's and ``step``'s; each clock costs its call a Python
+call and two clock reads more.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ def main() -> None:
     ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--force-model", default=None)
+    ap.add_argument("--stack", action="store_true", help="Also clock the blocks inside the stack's step.")
     a = ap.parse_args()
 
     from aerotact.app.bench import Fixtures
@@ -70,10 +78,15 @@ def main() -> None:
                                                           (OnboardStack, "receive"), (OnboardStack, "step"),
                                                           (FlightRecorder, "record"), (FlightRecorder, "tactile"))),
         ]
+        inner: dict = defaultdict(float)
+        inner_calls: dict = defaultdict(int)
+        if a.stack:
+            originals += [(c, n, _timed(c, n, inner, inner_calls, key=lambda *_, c=c, n=n: f"{c.__name__}.{n}"))
+                          for c, n in _stack_blocks()]
         try:
             res = fly("push", cfg, estimator=est)
         finally:
-            for cls, name, fn in originals:
+            for cls, name, fn in reversed(originals):
                 setattr(cls, name, fn)
     finally:
         fx.close()
@@ -81,9 +94,30 @@ def main() -> None:
     sections = {k: {"s": v, "share": v / wall, "calls": calls[k], "us_per_call": 1e6 * v / max(calls[k], 1)}
                 for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
     rest = wall - sum(acc.values())
-    print(json.dumps({"plant": "lab" if a.lab else "ideal", "seed": a.seed, "sim_s": sim, "wall_s": wall,
-                      "real_time_factor": sim / wall, "sections": sections,
-                      "loop_and_clocks": {"s": rest, "share": rest / wall}}, indent=1))
+    out = {"plant": "lab" if a.lab else "ideal", "seed": a.seed, "sim_s": sim, "wall_s": wall,
+           "real_time_factor": sim / wall, "sections": sections,
+           "loop_and_clocks": {"s": rest, "share": rest / wall}}
+    if a.stack:
+        out["inside_step"] = {k: {"s": v, "share": v / wall, "calls": inner_calls[k],
+                                  "us_per_call": 1e6 * v / max(inner_calls[k], 1)}
+                              for k, v in sorted(inner.items(), key=lambda kv: -kv[1])}
+    print(json.dumps(out, indent=1))
+
+
+def _stack_blocks() -> list[tuple[type, str]]:
+    """The (class, method) pairs ``--stack`` clocks inside ``OnboardStack.step``."""
+    from aerotact.control.hybrid import HybridController
+    from aerotact.control.mission import PushMission
+    from aerotact.estimation.contact_force import FtCompensator
+    from aerotact.estimation.fusion import ContactForceFilter
+    from aerotact.onboard.stack import OnboardStack
+    from aerotact.onboard.supervisor import Supervisor
+    from aerotact.onboard.tactile import TactilePipeline
+
+    return [*((OnboardStack, n) for n in ("_state", "_contact_force", "_supervise", "_telemetry", "_command")),
+            (TactilePipeline, "process"), (HybridController, "update"), (PushMission, "update"),
+            (Supervisor, "check"), (Supervisor, "ft_sample"), (ContactForceFilter, "update_ft"),
+            (ContactForceFilter, "update_tactile"), (FtCompensator, "contact_force")]
 
 
 if __name__ == "__main__":
