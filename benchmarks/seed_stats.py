@@ -5,10 +5,11 @@ rounding level: the same flights on two source trees, paired by seed (push fligh
 Each tree flies the default push mission (the ideal plant; ``--lab``: the lab plant) for
 every seed and force source in a fresh process of its own (``PYTHONPATH`` = that tree; both
 trees at once with ``--jobs 2``), with a kNN (K = 10) fitted in that tree on 150 simulated
-presses (seed 11: the golden flights' model; ``--force-model``: that model file), and reports per flight the force RMSE and the
-position RMSE. Prints one JSON object: per source and metric, each tree's mean and seed-to-seed
-std, the paired differences (after - before) with their mean and standard error, and whether
-the mean difference lies within the seed-to-seed std::
+presses (seed 11: the golden flights' model; ``--force-model``: that model file), and reports
+per flight the force RMSE and the position RMSE. Prints one JSON object: per source and
+metric, each tree's mean and seed-to-seed std, the paired differences (after - before) with
+their mean and standard error, and whether the mean difference lies within the seed-to-seed
+std::
 
     mkdir -p /tmp/base && git archive main src | tar -x -C /tmp/base
     python benchmarks/seed_stats.py --base /tmp/base/src --seeds 10 --jobs 2 > stats.json
@@ -156,7 +157,8 @@ def main() -> None:
         before, after = (_finish(_start(name, src, seeds, a.sources, a.nice, a.lab, tour, model), name)
                          for name, src in runs)
     print(json.dumps({"base": str(a.base), "after": str(a.after), "seeds": seeds, "lab": a.lab or bool(tour),
-                      "tour": tour, "force_model": model, "table": _table(before, after, sources, TOUR_METRICS if tour else METRICS)},
+                      "tour": tour, "force_model": model,
+                      "table": _table(before, after, sources, TOUR_METRICS if tour else METRICS)},
                      indent=1))
 
 

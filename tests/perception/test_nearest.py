@@ -148,7 +148,8 @@ def test_any_magnitude_gives_the_brute_force_neighbours(compiled):
     for _ in range(40):
         n, d = int(rng.integers(2, 60)), int(rng.integers(1, 9))
         X = rng.normal(0, 1, (n, d)) * 10.0 ** rng.choice([0, 10, 19, 20, 38, 39, 150, 160, -22, -44], size=(n, 1))
-        queries = [X[rng.integers(0, n)], X[rng.integers(0, n)] * 1.0001, rng.normal(0, 1, d) * 10.0 ** rng.choice([0, 19, 39])]
+        queries = [X[rng.integers(0, n)], X[rng.integers(0, n)] * 1.0001,
+                   rng.normal(0, 1, d) * 10.0 ** rng.choice([0, 19, 39])]
         T = NearestTable(X, n_directions=int(rng.integers(1, 4)), compiled=compiled)
         for x in [q for q in queries for _ in range(2)]:  # each twice: the last result's threshold
             for k in {1, max(1, n // 3), n}:

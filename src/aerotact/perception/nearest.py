@@ -128,10 +128,10 @@ def _bounds(ZT, rho, mu, V, s, x, lb):  # pragma: no cover - compiled
         xc[j] = (x[j] - mu[j]) * s
     z = np.zeros(m)
     for a in range(m):
-        s = 0.0
+        acc = 0.0
         for j in range(dim):
-            s += xc[j] * V[j, a]
-        z[a] = s
+            acc += xc[j] * V[j, a]
+        z[a] = acc
     r2 = 0.0
     for j in range(dim):
         t = xc[j]
@@ -258,7 +258,8 @@ def _mean_std(F, idx, mean, std):  # pragma: no cover - compiled
         std[c] = np.sqrt(v / k)
 
 
-def _predict(X, ZT, rho, mu, V, s, F, x, k, scale, warm, n_warm, cand_d, cand_i, lb, out, mean, std):  # pragma: no cover
+def _predict(X, ZT, rho, mu, V, s, F, x, k, scale, warm, n_warm, cand_d, cand_i, lb, out, mean,
+             std):  # pragma: no cover - compiled
     """:func:`_search`, then :func:`_mean_std` of its neighbours' rows of ``F``."""
     _search(X, ZT, rho, mu, V, s, x, k, scale, warm, n_warm, cand_d, cand_i, lb, out)
     _mean_std(F, out, mean, std)
@@ -298,7 +299,8 @@ class NearestTable:
             raise ValueError(f"the table must be (n, d) with n, d >= 1, got shape {X.shape}")
         if not np.isfinite(X).all():
             bad = np.argwhere(~np.isfinite(X))[0]
-            raise ValueError(f"the table holds {X[tuple(bad)]} at row {bad[0]}, column {bad[1]}; allowed: finite values")
+            raise ValueError(f"the table holds {X[tuple(bad)]} at row {bad[0]}, column {bad[1]}; "
+                             "allowed: finite values")
         self.X = X
         self.compiled = bool(compiled) and _search_c is not None
         self.mu = X.mean(axis=0)
