@@ -51,3 +51,19 @@ def test_config_validation(small_config):
         td.generate_split(0, 0)
     with pytest.raises(ValueError, match="split"):
         td.generate_split(1, 0, split="holdout")
+
+
+def test_dataset_in_one_pool_gives_the_splits_frames(small_config):
+    """generate_dataset runs the three splits' chunks in one pool (val and test first, a piece
+    each): every split holds the frames generate_split gives it in place."""
+    ds = td.generate_dataset(2, 3, 1, 2, config=small_config, workers=2)
+    for name, n in (("train", 2), ("val", 1), ("test", 2)):
+        alone = td.generate_split(n, 3, name, small_config)
+        got = ds[name]
+        assert got.seed == alone.seed and np.array_equal(got.labels, alone.labels)
+        assert [bytes(a) for a in got.images] == [bytes(a) for a in alone.images]
+        assert [bytes(a) for a in got.references] == [bytes(a) for a in alone.references]
+        assert all(np.array_equal(got.meta[k], alone.meta[k]) for k in alone.meta)
+    for bad, field in (({"val_per_class": 0}, "val_per_class"), ({"workers": 0}, "workers")):
+        with pytest.raises(ValueError, match=field):
+            td.generate_dataset(1, 0, **{"val_per_class": 1, **bad})

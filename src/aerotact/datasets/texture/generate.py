@@ -86,29 +86,48 @@ def generate_split(
     cfg = config or TextureGenConfig()
     gel = gel or GelSightConfig()
     code = SPLIT_CODES[split]
+    jobs = _split_jobs(per_class, seed, code, cfg, gel, 64)
+    return _assemble(_run_jobs([jobs], progress, workers, executor)[0], seed, code)
+
+
+def _split_jobs(per_class: int, seed: int, code: int, cfg: TextureGenConfig, gel: GelSightConfig,
+                step: int) -> list:
+    """The chunks of one split: ``_chunk``'s arguments, ``step`` frames each (classes in order,
+    then the indenter presses)."""
     items = [(c, i) for c in range(len(TEXTURE_CLASSES)) for i in range(per_class)]
     items += [(CONTACT_LABEL, i) for i in range(n_indenters(cfg, per_class))]
-    step = 64
-    jobs = [(cfg, gel, int(seed), code, items[lo:lo + step]) for lo in range(0, len(items), step)]
-    rows: list = []
+    return [(cfg, gel, int(seed), code, items[lo:lo + step]) for lo in range(0, len(items), step)]
+
+
+def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list]:
+    """Run groups of chunks (one group per split) in one pool, in place, or on ``executor``;
+    returns each group's rows in its chunks' order."""
+    flat = [(g, job) for g, jobs in enumerate(groups) for job in jobs]
+    rows: list[list] = [[] for _ in groups]
     if executor is None and workers == 1:
-        for job in jobs:
-            r = _chunk(job)
-            rows.extend(r)
-            if progress is not None:
-                progress(len(r))
+        outs = (_chunk(job) for _, job in flat)
     else:
         from aerotact.executor import make_executor
 
         ex = executor or make_executor("local", workers)
-        try:
-            for o in ex.map(_chunk, jobs, ordered=True):
-                rows.extend(o.value)
-                if progress is not None:
-                    progress(len(o.value))
-        finally:
-            if executor is None:
-                ex.close()
+        outs = (o.value for o in _closing(ex.map(_chunk, [job for _, job in flat], ordered=True), ex, executor))
+    for (g, _), r in zip(flat, outs):
+        rows[g].extend(r)
+        if progress is not None:
+            progress(len(r))
+    return rows
+
+
+def _closing(outs, ex, given):
+    """``outs``, then closing ``ex`` unless the caller gave it (also when the loop stops early)."""
+    try:
+        yield from outs
+    finally:
+        if given is None:
+            ex.close()
+
+
+def _assemble(rows: list, seed: int, code: int) -> TextureSplit:
     meta = {k: np.array([r[2][k] for r in rows], dtype=dt).reshape((len(rows),) + shp)
             for k, (dt, shp) in META_FIELDS.items()}
     return TextureSplit(images=[r[0] for r in rows], labels=np.array([r[1] for r in rows], np.int64),
@@ -141,7 +160,9 @@ def generate_dataset(
     val_per_class, test_per_class : int, optional
         Default ``max(8, per_class // 5)`` each.
     config, gel, progress, workers, executor
-        As :func:`generate_split`.
+        As :func:`generate_split`; the three splits run in one pool (or on ``executor``), val
+        and test first, each in a piece per two workers, so that fewer workers build each
+        split's sensors and panels. The frames are those :func:`generate_split` gives.
     """
     from aerotact import __version__
 
@@ -149,9 +170,23 @@ def generate_dataset(
     gel = gel or GelSightConfig()
     nv = val_per_class if val_per_class is not None else max(8, per_class // 5)
     nt = test_per_class if test_per_class is not None else max(8, per_class // 5)
-    splits = {}
-    for name, n in (("train", per_class), ("val", nv), ("test", nt)):
-        splits[name] = generate_split(n, seed, name, cfg, gel, progress, workers, executor)
+    for name, n in (("per_class", per_class), ("val_per_class", nv), ("test_per_class", nt)):
+        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n <= 0:
+            raise ValueError(f"{name} must be a positive integer, got {n!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    # One pool for the three splits, the small ones first in a piece per pair of workers: a
+    # worker builds the sensors and panels of each split it renders (~6 s a split at the
+    # default sizes), so two workers render val and test each alone, then share train.
+    w = executor.workers if executor is not None else workers
+    sizes = {"train": per_class, "val": nv, "test": nt}
+    groups = {}
+    for name in ("val", "test", "train"):
+        n_items = len(TEXTURE_CLASSES) * sizes[name] + n_indenters(cfg, sizes[name])
+        step = 64 if name == "train" else max(1, -(-n_items // max(1, w // 2)))
+        groups[name] = _split_jobs(sizes[name], seed, SPLIT_CODES[name], cfg, gel, step)
+    rows = dict(zip(groups, _run_jobs(list(groups.values()), progress, workers, executor)))
+    splits = {name: _assemble(rows[name], seed, SPLIT_CODES[name]) for name in ("train", "val", "test")}
     meta = {
         "source": "simulated texture rig (aerotact.datasets.texture)",
         "seed": int(seed),
