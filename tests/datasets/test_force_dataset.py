@@ -42,6 +42,20 @@ def test_splits_have_disjoint_seeds_and_are_deterministic(small):
     assert not np.allclose(small.train.forces[:15], small.test.forces)
 
 
+def test_both_splits_in_one_pool_are_the_presses_of_each_alone(small):
+    """generate_dataset runs train and test chunks in one pool: the presses are those of each
+    split built alone, in place."""
+    pooled = generate_dataset(n_train=40, n_test=15, seed=3, workers=2)
+    for name in ("train", "test"):
+        a, b = getattr(small, name), getattr(pooled, name)
+        assert a.seed == b.seed
+        for k in ("features", "forces", "torque_nm", "texture_id", "valid", "true_disp"):
+            assert np.array_equal(getattr(a, k), getattr(b, k)), (name, k)
+    assert np.array_equal(small.reference_px, pooled.reference_px)
+    with pytest.raises(ValueError, match="n_test"):
+        generate_dataset(n_train=5, n_test=0)
+
+
 def test_hdf5_round_trip_and_version_check(small, tmp_path):
     p = tmp_path / "f.h5"
     save_dataset(small, p)

@@ -295,8 +295,18 @@ def generate_split(
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     rig = rig or RigConfig()
     gel = gel or GelSightConfig()
+    w = executor.workers if executor is not None else workers
+    (out,) = _run_splits([(n, seed)], rig, gel, sensor_seed, progress, workers, executor, w)
+    ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
+    return out, ref
+
+
+def _run_splits(splits: list[tuple[int, int]], rig: RigConfig, gel: GelSightConfig, sensor_seed: int,
+                progress, workers: int, executor, w: int) -> list[ForceSplit]:
+    """Simulate splits of ``(n, seed)`` presses, their chunks in one pool (or in place, or on
+    ``executor``), chunks sized for ``w`` workers; one :class:`ForceSplit` per split."""
     d = 2 * rig.n_markers
-    out = ForceSplit(
+    outs = [ForceSplit(
         features=np.zeros((n, d), np.float32),
         forces=np.zeros((n, 3), np.float32),
         torque_nm=np.zeros(n, np.float32),
@@ -305,12 +315,16 @@ def generate_split(
         true_disp=np.zeros((n, d), np.float32),
         t_s=np.full(n, np.nan),
         seed=int(seed),
-    )
-    w = executor.workers if executor is not None else workers
-    step = 50 if w == 1 else max(25, min(250, n // (4 * w) + 1))
-    jobs = [(rig, gel, sensor_seed, seed, lo, min(n, lo + step), n) for lo in range(0, n, step)]
+    ) for n, seed in splits]
+    jobs, where = [], []
+    for k, (n, seed) in enumerate(splits):
+        step = 50 if w == 1 else max(25, min(250, n // (4 * w) + 1))
+        for lo in range(0, n, step):
+            jobs.append((rig, gel, sensor_seed, seed, lo, min(n, lo + step), n))
+            where.append(k)
 
-    def put(lo, rows):
+    def put(k, lo, rows):
+        out = outs[k]
         for j, (feat, ok, label, tz, tid, true) in enumerate(rows):
             i = lo + j
             out.features[i], out.valid[i], out.forces[i] = feat, ok, label
@@ -319,20 +333,19 @@ def generate_split(
             progress(len(rows))
 
     if executor is None and workers == 1:
-        for job in jobs:
-            put(*_chunk(job))
+        for k, job in zip(where, jobs):
+            put(k, *_chunk(job))
     else:
         from aerotact.executor import make_executor
 
         ex = executor or make_executor("local", workers)
         try:
             for o in ex.map(_chunk, jobs):  # in any order: each chunk says where it goes
-                put(*o.value)
+                put(where[o.index], *o.value)
         finally:
             if executor is None:
                 ex.close()
-    ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
-    return out, ref
+    return outs
 
 
 def _selected_truth_index(model: GelSightModel, tracker: MarkerTracker) -> np.ndarray:
@@ -354,13 +367,21 @@ def generate_dataset(
     executor=None,
 ) -> ForceDataset:
     """Train and test splits with disjoint press seeds (``[seed, 0]`` and ``[seed, 1]``),
-    from one simulated sensor (the paper's sizes by default)."""
+    from one simulated sensor (the paper's sizes by default); both splits' chunks run in one
+    pool (each worker builds the sensor once), the presses those :func:`generate_split` gives."""
     from aerotact import __version__
 
     rig = rig or RigConfig()
     gel = gel or GelSightConfig()
-    train, ref = generate_split(n_train, seed * 2, rig, gel, sensor_seed, progress, workers, executor)
-    test, _ = generate_split(n_test, seed * 2 + 1, rig, gel, sensor_seed, progress, workers, executor)
+    for name, n in (("n_train", n_train), ("n_test", n_test)):
+        if not isinstance(n, (int, np.integer)) or n <= 0:
+            raise ValueError(f"{name} must be a positive integer, got {n!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    w = executor.workers if executor is not None else workers
+    train, test = _run_splits([(n_train, seed * 2), (n_test, seed * 2 + 1)], rig, gel, sensor_seed, progress,
+                              workers, executor, w)
+    ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
     meta = {
         "source": "simulated tabletop rig",
         "rig": rig.model_dump(mode="json"),
