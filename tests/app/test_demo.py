@@ -38,13 +38,18 @@ def test_metrics_schema_and_files(demo):
     assert {"python", "aerotact", "numpy", "git_commit"} <= set(m["versions"])
     assert m["timing"]["total_s"] > 0 and {"force_data", "texture_model", "flights", "report"} <= set(m["timing"])
     art = m["artifacts"]
-    for p in (art["force_model"], art["texture_model"], *art["datasets"].values()):
+    for p in (art["force_model"], art["texture_model"], art["texture_model_int8"], *art["datasets"].values()):
         assert (root / "cache" / "toy").exists() and __import__("pathlib").Path(p).is_file()
+    # the tour flies the int8 network, evaluated beside the fp32 export on the same test frames
+    assert art["tour_texture_model"] == art["texture_model_int8"] != art["texture_model"]
+    tc = m["texture_classifier"]
+    assert 0 <= tc["test_accuracy_int8"] <= 1 and tc["precision"] in ("fp32", "bf16")
     for name in ("report.md", "report.html", "force_traces.png", "texture_tour.png", "texture_confusion.png",
                  "tactile_strip.png", "top_view.png", "force_estimation.png"):
         assert (out / name).stat().st_size > 1000, name
     md = (out / "report.md").read_text()
     assert "Table II" in md and "0.91" in md and "93.4%" in md
+    assert "the int8 network" in md and "The tour flies `texture_int8.onnx`" in md
     assert "data:image/png;base64," in (out / "report.html").read_text()
 
 

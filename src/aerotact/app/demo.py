@@ -59,6 +59,10 @@ class DemoProfile:
         Tour frames kept for the tactile strip (every n-th).
     push_force_time_s, tour_force_time_s : float
         Force control per push flight and per tour contact [s] (the issue: >= 10 s).
+    tour_int8 : bool
+        The tour recognises textures with the int8 network (``texture.quantize_onnx``, static
+        ranges from 128 validation frames: the onboard choice, 4x faster than fp32 on one core
+        at 64 x 80) rather than the fp32 export; both are evaluated on the test frames.
     """
 
     name: str
@@ -71,6 +75,7 @@ class DemoProfile:
     snapshot_every: int = 15
     push_force_time_s: float = 12.0
     tour_force_time_s: float = 11.0
+    tour_int8: bool = True
 
 
 PROFILES = {
@@ -191,11 +196,14 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         OnnxTextureModel,
         TrainConfig,
         classification_metrics,
+        calibration_frames,
         export_onnx,
         parse_input_size,
         predict_split,
+        quantize_onnx,
         train_classifier,
     )
+    from aerotact.perception.texture.train import resolve_precision
 
     timing = {}
     n = profile.texture_per_class
@@ -221,7 +229,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     t0 = time.perf_counter()
     preset = TRAIN_PRESETS[profile.texture_preset]
     cfg = TrainConfig(input_size=parse_input_size(preset["input_size"]), epochs=preset["epochs"], lr=preset["lr"],
-                      seed=0, num_threads=min(2, os.cpu_count() or 1))
+                      seed=0, num_threads=min(2, os.cpu_count() or 1), precision=preset.get("precision", "fp32"))
     ds = load_dataset(data_path)
     progress.stage("texture_model", cfg.epochs * len(ds["train"]), "frame")
     hist: dict = {}
@@ -231,7 +239,9 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     import onnxruntime
     import torch
 
+    # "auto" precision resolved on this machine: a model trained in bf16 is not reused for an fp32 run
     mparams = {"data": cache.digest("texture.h5"), "preset": profile.texture_preset, **preset,
+               "precision": resolve_precision(cfg.precision, "cuda" if torch.cuda.is_available() else "cpu"),
                "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     # The per-epoch checkpoint is named after everything the model depends on, so an interrupted
     # training resumes where it stopped (paper preset: ~9 min an epoch) and never on other data.
@@ -248,21 +258,32 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         clf.info["data"] = str(data_path)
         clf.save(tmp)
         export_onnx(clf, tmp.with_suffix(".onnx"))
+        # The onboard network: int8 with static ranges from validation frames (texture.quantize_onnx).
+        progress.note("texture model: int8 quantisation (128 validation frames)")
+        cal, cal_ref = calibration_frames(ds["val"], referenced=cfg.input_mode == "difference")
+        quantize_onnx(tmp.with_suffix(".onnx"), tmp.with_name("texture_int8.tmp.onnx"), cal, reference=cal_ref)
         ckpt.unlink(missing_ok=True)
 
-    pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx",),
-                                    validate=lambda p: OnnxTextureModel(p.with_suffix(".onnx"), 1))
-    onnx_path = pt_path.with_suffix(".onnx")
-    net = OnnxTextureModel(onnx_path, min(2, os.cpu_count() or 1))
+    def validate(p: Path) -> None:
+        for f in ("texture.onnx", "texture_int8.onnx"):
+            OnnxTextureModel(p.with_name(f), 1)
+
+    pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx", "texture_int8.onnx"),
+                                    validate=validate)
+    onnx_path, int8_path = pt_path.with_suffix(".onnx"), pt_path.with_name("texture_int8.onnx")
     sp = ds["test"]
-    probs = predict_split(net, sp)
-    test = classification_metrics(sp.labels, probs.argmax(1), ds.classes)
+    test = {}
+    for tag, path in (("fp32", onnx_path), ("int8", int8_path)):
+        probs = predict_split(OnnxTextureModel(path, min(2, os.cpu_count() or 1)), sp)
+        test[tag] = classification_metrics(sp.labels, probs.argmax(1), ds.classes)
     timing["texture_model"] = time.perf_counter() - t0
     progress.done("texture_model", timing["texture_model"])
     return {"timing": timing, "data": str(data_path), "model": str(pt_path), "onnx": str(onnx_path),
-            "metrics": {"test_accuracy": test["accuracy"], "n_test": test["n"], "input_size": list(cfg.input_size),
-                        "preset": profile.texture_preset, "confusion_matrix": test["confusion_matrix"],
-                        "classes": list(ds.classes)}}
+            "onnx_int8": str(int8_path),
+            "metrics": {"test_accuracy": test["fp32"]["accuracy"], "test_accuracy_int8": test["int8"]["accuracy"],
+                        "n_test": test["fp32"]["n"], "input_size": list(cfg.input_size),
+                        "preset": profile.texture_preset, "precision": mparams["precision"],
+                        "confusion_matrix": test["fp32"]["confusion_matrix"], "classes": list(ds.classes)}}
 
 
 def _checkpoint_loads(path: Path) -> bool:
@@ -410,7 +431,8 @@ def run_demo(
     cfg = build_config({"onboard": {"mission": {"force_time_s": prof.push_force_time_s}}}, *layers, force_model,
                        {"onboard": {"texture": {"model": ""}}})
     tour_cfg = tour_config({"onboard": {"mission": {"force_time_s": prof.tour_force_time_s}}}, *layers,
-                           force_model, {"onboard": {"force_source": "fused", "texture": {"model": tex["onnx"]}}},
+                           force_model, {"onboard": {"force_source": "fused",
+                                       "texture": {"model": tex["onnx_int8" if prof.tour_int8 else "onnx"]}}},
                            passes=prof.tour_passes)
     live = dict(live or {})
     w = 1 if live.get("live") else (workers or max(1, min(2, os.cpu_count() or 1)))
@@ -457,6 +479,8 @@ def run_demo(
         "texture_tour": tour_summary,
         "timing": timing,
         "artifacts": {"force_model": force["model"], "texture_model": tex["onnx"],
+                      "texture_model_int8": tex["onnx_int8"],
+                      "tour_texture_model": tex["onnx_int8" if prof.tour_int8 else "onnx"],
                       "texture_model_torch": tex["model"],
                       "datasets": {"force": force["data"], "texture": tex["data"]},
                       "cache_notes": cache.notes,

@@ -226,7 +226,8 @@ def write_report(out: str | Path, metrics: dict, kept: list, tour, force_dataset
         *_intro_blocks(metrics),
         *_force_estimation_blocks(metrics["force_estimation"], figs),
         *_force_tracking_blocks(metrics["force_tracking"], figs, config),
-        *_texture_blocks(metrics["texture_tour"], texture_eval, figs),
+        *_texture_blocks(metrics["texture_tour"], texture_eval, figs,
+                         metrics.get("artifacts", {}).get("tour_texture_model", "")),
         *_closing_blocks(metrics, figs, config),
     ]
     (out / "report.md").write_text(_md(blocks))
@@ -334,16 +335,20 @@ def _plant_sentence(config) -> str:
             "makes them the paper's size).")
 
 
-def _texture_blocks(ts: dict, texture_eval: dict, figs: dict) -> list:
-    """Section 3: the classifier's test accuracy, the tour against the paper, one row per
-    contact, and the tour's figures."""
+def _texture_blocks(ts: dict, texture_eval: dict, figs: dict, tour_model: str = "") -> list:
+    """Section 3: the classifier's test accuracy (fp32, and int8 when evaluated), the tour
+    against the paper, one row per contact, and the tour's figures; ``tour_model`` the
+    network file the tour flew with."""
     from aerotact.experiments.texture_recognition import PAPER_TEXTURE
 
     blocks: list = [
         ("h", 2, "3. Texture recognition"),
         ("p", f"Classifier (ResNet18, {texture_eval['preset']} preset, input {texture_eval['input_size'][0]}x"
-              f"{texture_eval['input_size'][1]}): **{texture_eval['test_accuracy']:.1%}** per-frame accuracy on "
-              f"{texture_eval['n_test']} held-out frames."),
+              f"{texture_eval['input_size'][1]}, trained in {texture_eval.get('precision', 'fp32')}): "
+              f"**{texture_eval['test_accuracy']:.1%}** per-frame accuracy on {texture_eval['n_test']} held-out "
+              f"frames" + (f", the int8 network **{texture_eval['test_accuracy_int8']:.1%}**"
+                           if "test_accuracy_int8" in texture_eval else "")
+              + (f". The tour flies `{Path(tour_model).name}`." if tour_model else ".")),
         ("table", ["texture tour", "ours", "paper"], [
             ["per-step accuracy (frames in contact)", f"{ts['accuracy_per_step']:.1%}",
              f"{PAPER_TEXTURE['accuracy_per_step']:.1%}"],
@@ -388,7 +393,8 @@ def _closing_blocks(metrics: dict, figs: dict, config) -> list:
         ("ul", [Path(p).name for p in art["logs"]] or ["(none)"]),
         ("h", 2, "7. Artifacts, configuration and versions"),
         ("ul", [f"force model: `{art['force_model']}`",
-                f"texture model: `{art['texture_model']}`",
+                f"texture model: `{art['texture_model']}`"
+                + (f" (int8: `{art['texture_model_int8']}`)" if art.get("texture_model_int8") else ""),
                 f"force dataset: `{art['datasets']['force']}`",
                 f"texture dataset: `{art['datasets']['texture']}`"]
          + [f"cache: {n}" for n in art.get("cache_notes", [])]),

@@ -144,6 +144,10 @@ def train_texture(
         "preset miss more real presses, not fewer (docs/texture.md)."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     threads: int = typer.Option(2, "--threads", help="CPU threads."),
+    precision: Optional[str] = typer.Option(
+        None, "--precision", help="fp32 | bf16 | auto (bf16 where the CPU or GPU computes it natively, e.g. "
+        "AVX512-BF16, else fp32): the training steps' forward pass; the model is float32 either way. Default: from "
+        "the preset."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT.ckpt."),
     time_limit_s: Optional[float] = typer.Option(None, "--time-limit-s", help="Stop training after this long."),
@@ -174,6 +178,8 @@ def train_texture(
         hw = parse_input_size(input_size or p["input_size"])
         if input_mode not in ("difference", "raw"):
             raise InputError(f"unknown --input-mode {input_mode!r}; allowed: difference, raw")
+        if precision is not None and precision not in ("fp32", "bf16", "auto"):
+            raise InputError(f"unknown --precision {precision!r}; allowed: fp32, bf16, auto")
         if variation_fraction is not None and not 0.0 <= variation_fraction <= 1.0:
             raise InputError(f"--variation-fraction {variation_fraction} must lie in [0, 1] (the fraction of "
                              "training frames given the sensor-variation augmentation)")
@@ -207,6 +213,7 @@ def train_texture(
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
                           resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
                           init_model=str(init) if init else None,
+                          precision=precision or p.get("precision", "fp32"),
                           **({} if variation_fraction is None else {"variation_fraction": variation_fraction}),
                           **({} if contrast_min is None else {"contrast_min": contrast_min}))
         tr = ds["train"]
@@ -223,7 +230,8 @@ def train_texture(
            "input_mode": clf.input_mode, "classes": list(clf.classes), "init": str(init) if init else None,
            "n_val": len(ds["val"]), "epochs_run": len(hist["epochs"]), "best_epoch": hist["best_epoch"] + 1,
            "best_val_acc": hist["best_val_acc"], "train_s": hist["train_s"], "load_s": hist["load_s"],
-           "stopped": hist["stopped"], "device": clf.info["device"]}
+           "stopped": hist["stopped"], "device": clf.info["device"],
+           "precision": clf.info["precision"]}
     if as_json:
         emit(res)
     else:
@@ -295,11 +303,8 @@ def eval_texture(
             raise InputError(f"model takes {net.frame_shape[0]}x{net.frame_shape[1]} frames, the dataset has "
                               f"{ds.frame_shape[0]}x{ds.frame_shape[1]}")
         if int8:
-            cal_src = ds["val"] if "val" in ds.splits else ds["train"]
-            idx = np.random.default_rng(0).choice(len(cal_src), min(128, len(cal_src)), replace=False)
-            cal = np.stack([cal_src.frame(int(i)) for i in idx])
-            # the activation ranges of one sensor's stream: its frames against one reference
-            ref0 = cal_src.reference(int(idx[0])) if net.referenced else None
+            cal, ref0 = tx.calibration_frames(ds["val"] if "val" in ds.splits else ds["train"],
+                                              referenced=net.referenced)
             q = tx.quantize_onnx(net.path, Path(tmp.name) / "m_int8.onnx", cal, "static", reference=ref0)
             net = tx.OnnxTextureModel(q, threads)
         if backend == "torch":

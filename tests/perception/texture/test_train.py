@@ -123,3 +123,32 @@ def test_early_stopping_counts_only_epochs_past_the_one_cycle_peak(tiny_model):
     assert _stale_epochs({"best_epoch": 0, "epochs": [{"epoch": 0}, {"epoch": 1}, {"epoch": 2}]}, peak) == 2
     _, h, _, _ = tiny_model
     assert all(0 < e["lr_end"] < 2e-3 for e in h["epochs"])
+
+
+def test_precision_resolves_auto_to_the_native_arithmetic_and_refuses_others(monkeypatch):
+    from aerotact.perception.texture.train import resolve_precision
+
+    assert resolve_precision("fp32", "cpu") == "fp32" and resolve_precision("bf16", "cpu") == "bf16"
+    for avx512_bf16, amx, want in ((True, False, "bf16"), (False, True, "bf16"), (False, False, "fp32")):
+        monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda v=avx512_bf16: v)
+        monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda v=amx: v)
+        assert resolve_precision("auto", "cpu") == want
+    with pytest.raises(ValueError, match="precision 'fp16'.*'fp32', 'bf16', 'auto'"):
+        resolve_precision("fp16", "cpu")
+    with pytest.raises(ValidationError):
+        TrainConfig(precision="half")
+
+
+def test_bf16_training_runs_autocast_and_keeps_a_float32_model():
+    tr, va = SyntheticFrames(2, 0), SyntheticFrames(1, 1)
+    kw = {"input_size": (32, 40), "epochs": 1, "batch_size": 7, "num_threads": 2, "patience": 0}
+    fp32, h32 = train_classifier(tr, va, TrainConfig(**kw))
+    bf16, h16 = train_classifier(tr, va, TrainConfig(**kw, precision="bf16"))
+    assert fp32.info["precision"] == "fp32" and bf16.info["precision"] == "bf16"
+    a, b = fp32.model.state_dict(), bf16.model.state_dict()
+    assert all(b[k].dtype == a[k].dtype for k in a)  # float32 weights, int64 batch-norm counters
+    assert all(v.dtype == torch.float32 for v in b.values() if v.is_floating_point())
+    # the same batches, other arithmetic: the weights differ, not by much
+    w = "conv1.weight"
+    assert not torch.equal(a[w], b[w]) and float((a[w] - b[w]).abs().max()) < 0.05 * float(a[w].abs().max())
+    assert h16["epochs"][0]["train_loss"] == pytest.approx(h32["epochs"][0]["train_loss"], rel=0.1)

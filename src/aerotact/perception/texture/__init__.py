@@ -15,7 +15,7 @@ Modules
               frame alone); the model file.
 ``train``     ``train_classifier``: seeded training (AdamW, one-cycle LR, light photometric/shift
               augmentation, early stopping on validation accuracy, checkpoint and resume).
-``export``    ``export_onnx``: the network (softmax included) as ONNX; ``quantize_onnx``: int8.
+``export``    ``export_onnx``: the network (softmax included) as ONNX; ``quantize_onnx``: int8 (``calibration_frames``).
 ``runtime``   the real-time path: ``OnnxTextureModel`` (the ONNX network on onnxruntime);
               ``TemporalBelief``: ``s_{k+1} = normalise(5 s_k + p_k)`` (the paper's ``f``), i.e. an
               exponential moving average ``s_{k+1} = (5/6) s_k + (1/6) p_k`` of probability vectors;
@@ -36,7 +36,7 @@ from aerotact.perception.texture.evaluate import (
     predict_split,
     sequence_accuracy,
 )
-from aerotact.perception.texture.export import export_onnx, quantize_onnx
+from aerotact.perception.texture.export import calibration_frames, export_onnx, quantize_onnx
 from aerotact.perception.texture.model import (
     DEFAULT_INPUT_SIZE,
     FRAME_SHAPE,
@@ -80,6 +80,7 @@ __all__ = [
     "normalise",
     "build_resnet18",
     "train_classifier",
+    "calibration_frames",
     "export_onnx",
     "quantize_onnx",
     "classification_metrics",

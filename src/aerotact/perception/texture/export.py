@@ -22,7 +22,7 @@ from aerotact.files import atomic_path
 from aerotact.perception.texture.model import TextureClassifier
 from aerotact.perception.texture.runtime import OnnxTextureModel, onnx_sha256
 
-__all__ = ["export_onnx", "quantize_onnx"]
+__all__ = ["calibration_frames", "export_onnx", "quantize_onnx"]
 
 
 def export_onnx(clf: TextureClassifier, path: str | Path, opset: int = 17) -> Path:
@@ -123,6 +123,20 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
         m = onnx.load(str(raw))
     _save_with_header(m, {**header, "quantization": f"int8-{mode}"}, Path(out_path))
     return Path(out_path)
+
+
+def calibration_frames(split, n: int = 128, seed: int = 0,
+                       referenced: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Frames for :func:`quantize_onnx`'s static ranges: ``n`` frames of a split
+    (``FrameSource``: ``frame(i)``, ``reference(i)``) drawn without replacement with ``seed``,
+    (n, H, W, 3) uint8, and the reference of the first of them (H, W, 3) uint8 (None when
+    ``referenced`` is False): the activation ranges of one sensor's stream, its frames against
+    one reference."""
+    if len(split) == 0:
+        raise ValueError("calibration needs frames; the split is empty")
+    idx = np.random.default_rng(seed).choice(len(split), min(int(n), len(split)), replace=False)
+    frames = np.stack([split.frame(int(i)) for i in idx])
+    return frames, (split.reference(int(idx[0])) if referenced else None)
 
 
 def _preprocess_for_quantisation(src: Path, dst: Path) -> None:

@@ -47,7 +47,8 @@ from aerotact.perception.texture.model import (
 )
 from aerotact.types import CONTACT_LABEL, TEXTURE_CLASSES
 
-__all__ = ["CHECKPOINT_FORMAT", "FrameSource", "TRAIN_PRESETS", "TrainConfig", "load_checkpoint", "train_classifier"]
+__all__ = ["CHECKPOINT_FORMAT", "FrameSource", "TRAIN_PRESETS", "TrainConfig", "load_checkpoint", "resolve_precision",
+           "train_classifier"]
 
 CHECKPOINT_FORMAT = "aerotact.texture-checkpoint/1"
 
@@ -119,6 +120,14 @@ class TrainConfig(BlockConfig):
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="'auto' (CUDA when present, else CPU), 'cpu' or 'cuda'.")
     num_threads: int = Field(2, ge=1, description="CPU threads for PyTorch.")
+    precision: Literal["fp32", "bf16", "auto"] = Field(
+        "fp32", description="Arithmetic of the training steps' forward pass: 'fp32'; 'bf16' (autocast: convolutions "
+        "and matrix products in bfloat16, the weights, their gradients, the optimiser and the validation in float32); "
+        "'auto': bf16 where the device computes it natively (a CPU with AVX512-BF16 or AMX, a CUDA GPU that supports "
+        "it), else fp32. On an AVX512-BF16 CPU a quick-preset step is ~1.5x faster; without it bf16 is emulated "
+        "and slower, which 'auto' avoids. The trained model is float32 either way. Both presets keep fp32: bf16 "
+        "read 0.7 points lower test accuracy on the quick preset over three seeds (docs/texture.md, 'Training "
+        "precision').")
     weights_path: str | None = Field(
         None, description="Local ResNet18 weights to start from (offline; see build_resnet18).")
     checkpoint: str | None = Field(
@@ -323,6 +332,24 @@ def _pick_device(device: str) -> str:
     return dev
 
 
+def resolve_precision(precision: str, device: str) -> str:
+    """``TrainConfig.precision`` on ``device`` (``"cpu"`` / ``"cuda"``) -> ``"fp32"`` or ``"bf16"``:
+    ``"auto"`` is bf16 only where it runs natively (CPU: AVX512-BF16 or AMX tiles; CUDA:
+    ``torch.cuda.is_bf16_supported()``)."""
+    import torch
+
+    if precision not in ("fp32", "bf16", "auto"):
+        raise ValueError(f"precision {precision!r}; allowed: 'fp32', 'bf16', 'auto'")
+    if precision != "auto":
+        return precision
+    if device == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+    cpu = torch.cpu
+    native = getattr(cpu, "_is_avx512_bf16_supported", lambda: False)() or getattr(
+        cpu, "_is_amx_tile_supported", lambda: False)()
+    return "bf16" if native else "fp32"
+
+
 def _new_run(cfg: TrainConfig, n_classes: int, steps: int, dev: str, mean: list, std: list, load_s: float,
              init: TextureClassifier | None = None) -> _Run:
     """A ResNet18 (fresh, or ``init``'s weights with a new final layer when its class count
@@ -399,10 +426,12 @@ def _save_checkpoint(run: _Run, ckpt: Path, epoch: int, input_size: Sequence[int
 
 def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, steps: int, dev: str,
                  progress: Callable[[int], None] | None, t0: float,
-                 none_id: int = -1) -> tuple[float, float, int, bool]:
+                 none_id: int = -1, precision: str = "fp32") -> tuple[float, float, int, bool]:
     """One pass over the training frames in a shuffled order, one optimiser and schedule step
     per batch (a last batch of one frame is skipped: batch norm needs two). ``none_id``: the
-    no-contact class, whose frames keep their contrast (``cfg.contrast_min``).
+    no-contact class, whose frames keep their contrast (``cfg.contrast_min``). ``precision``:
+    ``"fp32"`` or ``"bf16"`` (the forward pass and the loss under autocast; see
+    :func:`resolve_precision`).
 
     Returns
     -------
@@ -434,8 +463,9 @@ def _train_epoch(run: _Run, frames: _Frames, y: np.ndarray, cfg: TrainConfig, st
         x = torch.from_numpy(_net_input(xb, run.mean, run.std)).to(dev)
         yb = torch.from_numpy(y[idx]).to(dev)
         run.opt.zero_grad(set_to_none=True)
-        logits = run.model(x)
-        loss = _loss(logits, yb, none_id)
+        with torch.autocast(device_type=dev, dtype=torch.bfloat16, enabled=precision == "bf16"):
+            logits = run.model(x)
+            loss = _loss(logits, yb, none_id)
         loss.backward()
         run.opt.step()
         run.sched.step()
@@ -530,6 +560,7 @@ def train_classifier(
                              f"{list(classes)} have no 'none' (add it, or contrast_min 1)")
     none_id = list(classes).index("none") if "none" in classes else -1
     dev = _pick_device(cfg.device)
+    precision = resolve_precision(cfg.precision, dev)
     torch.set_num_threads(cfg.num_threads)
     torch.manual_seed(cfg.seed)
     y_tr = np.asarray(train.labels, np.int64)
@@ -552,7 +583,8 @@ def train_classifier(
     stopped = "epochs"
     for epoch in range(run.next_epoch, cfg.epochs):
         te = time.perf_counter()
-        loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id)
+        loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id,
+                                                      precision)
         val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, classes)
         rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
                "epoch_s": time.perf_counter() - te, "frames": seen, "lr_end": float(run.opt.param_groups[0]["lr"])}
@@ -578,7 +610,8 @@ def train_classifier(
     run.model.load_state_dict(run.best_state)
     run.model.to("cpu").eval()
     info = {"train_config": cfg.model_dump(mode="json"),
-            "history": hist, "n_train": int(len(y_tr)), "n_val": int(len(y_va)), "device": dev}
+            "history": hist, "n_train": int(len(y_tr)), "n_val": int(len(y_va)), "device": dev,
+            "precision": precision}
     if init is not None:
         info["init_model"] = {"path": cfg.init_model, "classes": list(init.classes), "info": init.info}
     return TextureClassifier(run.model, classes, cfg.input_size, frame_shape, run.mean, run.std, info,
