@@ -52,6 +52,9 @@ def test_both_splits_in_one_pool_are_the_presses_of_each_alone(small):
         for k in ("features", "forces", "torque_nm", "texture_id", "valid", "true_disp"):
             assert np.array_equal(getattr(a, k), getattr(b, k)), (name, k)
     assert np.array_equal(small.reference_px, pooled.reference_px)
+    alone, ref = generate_split(40, small.train.seed)  # train built on its own
+    assert np.array_equal(alone.features, pooled.train.features) and np.array_equal(alone.forces, pooled.train.forces)
+    assert np.array_equal(ref, pooled.reference_px)
     with pytest.raises(ValueError, match="n_test"):
         generate_dataset(n_train=5, n_test=0)
 

@@ -6,7 +6,8 @@ Stages, each timed:
 1. ``force_data``: the simulated tabletop calibration rig (``datasets.force``).
 2. ``force_model``: the paper's kNN (K = 50) fitted on it, scored on the test presses.
 3. ``texture_data``: GelSight frames of the six textures and no contact (``datasets.texture``).
-4. ``texture_model``: ResNet18 trained on them, exported to ONNX, scored on the test split.
+4. ``texture_model``: ResNet18 trained on them, exported to ONNX and quantised to int8 (the
+   network the tour flies, ``DemoProfile.tour_int8``), both scored on the test split.
 5. ``force_tracking``: Table II: F/T, tactile and fused force feedback, ``seeds`` push
    flights each on identical seeds (``experiments.force_tracking``).
 6. ``texture_tour``: the six-panel tour, twice per panel (``experiments.texture_recognition``).
@@ -186,6 +187,9 @@ def _code_digest(*modules: str) -> str:
 _FORCE_CODE = ("aerotact.datasets.force", "aerotact.sensors.gelsight", "aerotact.perception.markers")
 _TEXTURE_CODE = ("aerotact.datasets.texture", "aerotact.sensors.gelsight")
 _TRAIN_CODE = ("aerotact.perception.texture",)
+# How the demo quantises its texture network (part of the model's cache key): static ranges from
+# this many validation frames, drawn with this seed (texture.calibration_frames).
+_INT8 = {"frames": 128, "seed": 0, "mode": "static"}
 
 
 def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progress, executor: str = "local") -> dict:
@@ -236,12 +240,14 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
 
     import hashlib
 
+    import onnx
     import onnxruntime
     import torch
 
     # "auto" precision resolved on this machine: a model trained in bf16 is not reused for an fp32 run
     mparams = {"data": cache.digest("texture.h5"), "preset": profile.texture_preset, **preset,
                "precision": resolve_precision(cfg.precision, "cuda" if torch.cuda.is_available() else "cpu"),
+               "int8": {**_INT8, "onnx": onnx.__version__},
                "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     # The per-epoch checkpoint is named after everything the model depends on, so an interrupted
     # training resumes where it stopped (paper preset: ~9 min an epoch) and never on other data.
@@ -260,16 +266,18 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         export_onnx(clf, tmp.with_suffix(".onnx"))
         # The onboard network: int8 with static ranges from validation frames (texture.quantize_onnx).
         progress.note("texture model: int8 quantisation (128 validation frames)")
-        cal, cal_ref = calibration_frames(ds["val"], referenced=cfg.input_mode == "difference")
-        quantize_onnx(tmp.with_suffix(".onnx"), tmp.with_name("texture_int8.tmp.onnx"), cal, reference=cal_ref)
+        fp32 = tmp.with_suffix(".onnx")
+        cal, cal_ref = calibration_frames(ds["val"], _INT8["frames"], _INT8["seed"],
+                                          referenced=OnnxTextureModel(fp32, 1).referenced)
+        quantize_onnx(fp32, tmp.with_name("texture_int8.tmp.onnx"), cal, _INT8["mode"], reference=cal_ref)
         ckpt.unlink(missing_ok=True)
 
     def validate(p: Path) -> None:
         for f in ("texture.onnx", "texture_int8.onnx"):
             OnnxTextureModel(p.with_name(f), 1)
 
-    pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model, companions=("texture.onnx", "texture_int8.onnx"),
-                                    validate=validate)
+    pt_path, _ = cache.get_or_build("texture.pt", mparams, build_model,
+                                    companions=("texture.onnx", "texture_int8.onnx"), validate=validate)
     onnx_path, int8_path = pt_path.with_suffix(".onnx"), pt_path.with_name("texture_int8.onnx")
     sp = ds["test"]
     test = {}

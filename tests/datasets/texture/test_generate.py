@@ -54,16 +54,30 @@ def test_config_validation(small_config):
 
 
 def test_dataset_in_one_pool_gives_the_splits_frames(small_config):
-    """generate_dataset runs the three splits' chunks in one pool (val and test first, a piece
-    each): every split holds the frames generate_split gives it in place."""
-    ds = td.generate_dataset(2, 3, 1, 2, config=small_config, workers=2)
-    for name, n in (("train", 2), ("val", 1), ("test", 2)):
-        alone = td.generate_split(n, 3, name, small_config)
-        got = ds[name]
-        assert got.seed == alone.seed and np.array_equal(got.labels, alone.labels)
-        assert [bytes(a) for a in got.images] == [bytes(a) for a in alone.images]
-        assert [bytes(a) for a in got.references] == [bytes(a) for a in alone.references]
-        assert all(np.array_equal(got.meta[k], alone.meta[k]) for k in alone.meta)
+    """generate_dataset runs the three splits' chunks in one pool (val and test first, in a
+    piece per two workers): every split holds the frames generate_split gives it in place.
+    Two workers in a process pool; and four on an in-process executor, where val and test
+    come in two pieces each, train in two chunks, and the splits end in indenter presses."""
+    from aerotact.configbase import with_fields
+    from aerotact.executor import SerialExecutor
+
+    def same(ds, cfg, sizes):
+        for name, n in sizes.items():
+            alone = td.generate_split(n, 3, name, cfg)
+            got = ds[name]
+            assert got.seed == alone.seed and np.array_equal(got.labels, alone.labels)
+            assert [bytes(a) for a in got.images] == [bytes(a) for a in alone.images]
+            assert [bytes(a) for a in got.references] == [bytes(a) for a in alone.references]
+            assert all(np.array_equal(got.meta[k], alone.meta[k]) for k in alone.meta)
+
+    same(td.generate_dataset(2, 3, 1, 2, config=small_config, workers=2), small_config,
+         {"train": 2, "val": 1, "test": 2})
+    cfg = with_fields(small_config, indenters=0.5)
+    seen = []
+    ds = td.generate_dataset(10, 3, 2, 2, config=cfg, executor=SerialExecutor(4), progress=seen.append)
+    assert (ds["train"].labels == -1).sum() == 5 and (ds["val"].labels == -1).sum() == 1
+    assert seen == [8, 7, 8, 7, 64, 11]  # val and test in two pieces each, then train's two chunks
+    same(ds, cfg, {"train": 10, "val": 2, "test": 2})
     for bad, field in (({"val_per_class": 0}, "val_per_class"), ({"workers": 0}, "workers")):
         with pytest.raises(ValueError, match=field):
             td.generate_dataset(1, 0, **{"val_per_class": 1, **bad})

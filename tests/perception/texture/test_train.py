@@ -130,8 +130,8 @@ def test_precision_resolves_auto_to_the_native_arithmetic_and_refuses_others(mon
 
     assert resolve_precision("fp32", "cpu") == "fp32" and resolve_precision("bf16", "cpu") == "bf16"
     for avx512_bf16, amx, want in ((True, False, "bf16"), (False, True, "bf16"), (False, False, "fp32")):
-        monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda v=avx512_bf16: v)
-        monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda v=amx: v)
+        monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda v=avx512_bf16: v, raising=False)
+        monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda v=amx: v, raising=False)
         assert resolve_precision("auto", "cpu") == want
     with pytest.raises(ValueError, match="precision 'fp16'.*'fp32', 'bf16', 'auto'"):
         resolve_precision("fp16", "cpu")
@@ -152,3 +152,13 @@ def test_bf16_training_runs_autocast_and_keeps_a_float32_model():
     w = "conv1.weight"
     assert not torch.equal(a[w], b[w]) and float((a[w] - b[w]).abs().max()) < 0.05 * float(a[w].abs().max())
     assert h16["epochs"][0]["train_loss"] == pytest.approx(h32["epochs"][0]["train_loss"], rel=0.1)
+
+
+def test_a_checkpoint_resumes_only_in_its_own_precision(tmp_path):
+    tr, va = SyntheticFrames(2, 0), SyntheticFrames(1, 1)
+    ck = str(tmp_path / "p.ckpt")
+    kw = {"input_size": (32, 40), "epochs": 2, "batch_size": 7, "num_threads": 2, "checkpoint": ck}
+    train_classifier(tr, va, TrainConfig(**kw, time_limit_s=0.0))
+    assert load_checkpoint(ck)["precision"] == "fp32"
+    with pytest.raises(ValueError, match="trained in fp32; this run trains in bf16"):
+        train_classifier(tr, va, TrainConfig(**kw, resume=True, precision="bf16"))

@@ -104,27 +104,26 @@ def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list
     returns each group's rows in its chunks' order."""
     flat = [(g, job) for g, jobs in enumerate(groups) for job in jobs]
     rows: list[list] = [[] for _ in groups]
-    if executor is None and workers == 1:
-        outs = (_chunk(job) for _, job in flat)
-    else:
-        from aerotact.executor import make_executor
 
-        ex = executor or make_executor("local", workers)
-        outs = (o.value for o in _closing(ex.map(_chunk, [job for _, job in flat], ordered=True), ex, executor))
-    for (g, _), r in zip(flat, outs):
-        rows[g].extend(r)
+    def put(i: int, r: list) -> None:
+        rows[flat[i][0]].extend(r)
         if progress is not None:
             progress(len(r))
-    return rows
 
+    if executor is None and workers == 1:
+        for i, (_, job) in enumerate(flat):
+            put(i, _chunk(job))
+        return rows
+    from aerotact.executor import make_executor
 
-def _closing(outs, ex, given):
-    """``outs``, then closing ``ex`` unless the caller gave it (also when the loop stops early)."""
+    ex = executor or make_executor("local", workers)
     try:
-        yield from outs
+        for o in ex.map(_chunk, [job for _, job in flat], ordered=True):
+            put(o.index, o.value)
     finally:
-        if given is None:
+        if executor is None:
             ex.close()
+    return rows
 
 
 def _assemble(rows: list, seed: int, code: int) -> TextureSplit:

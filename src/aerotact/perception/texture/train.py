@@ -393,15 +393,20 @@ def load_checkpoint(path: str | Path, map_location: str = "cpu") -> dict:
     return c
 
 
-def _resume(run: _Run, ckpt: Path, dev: str, input_size: Sequence[int], classes: Sequence[str]) -> None:
+def _resume(run: _Run, ckpt: Path, dev: str, input_size: Sequence[int], classes: Sequence[str],
+            precision: str = "fp32") -> None:
     """Restore ``run`` from the checkpoint written by :func:`_save_checkpoint` after its last
-    epoch; ``ValueError`` when the checkpoint is for another input size or class list."""
+    epoch; ``ValueError`` when the checkpoint is for another input size, class list or
+    precision (checkpoints from before ``precision`` are fp32)."""
     import torch
 
     c = load_checkpoint(ckpt, dev)
     if tuple(c["input_size"]) != tuple(input_size) or list(c["classes"]) != list(classes):
         raise ValueError(f"checkpoint {str(ckpt)!r} is for input {c['input_size']} and classes {c['classes']}; "
                          f"this run uses {list(input_size)} and {list(classes)}")
+    if c.get("precision", "fp32") != precision:
+        raise ValueError(f"checkpoint {str(ckpt)!r} was trained in {c.get('precision', 'fp32')}; this run trains in "
+                         f"{precision} (resume with precision {c.get('precision', 'fp32')!r}, or start afresh)")
     run.model.load_state_dict(c["model"])
     run.opt.load_state_dict(c["optimizer"])
     run.sched.load_state_dict(c["scheduler"])
@@ -411,7 +416,8 @@ def _resume(run: _Run, ckpt: Path, dev: str, input_size: Sequence[int], classes:
     torch.set_rng_state(c["torch_rng"])
 
 
-def _save_checkpoint(run: _Run, ckpt: Path, epoch: int, input_size: Sequence[int], classes: Sequence[str]) -> None:
+def _save_checkpoint(run: _Run, ckpt: Path, epoch: int, input_size: Sequence[int], classes: Sequence[str],
+                     precision: str = "fp32") -> None:
     """Write everything :func:`_resume` needs to continue after ``epoch``."""
     import torch
 
@@ -420,7 +426,8 @@ def _save_checkpoint(run: _Run, ckpt: Path, epoch: int, input_size: Sequence[int
         torch.save({"format": CHECKPOINT_FORMAT, "model": run.model.state_dict(), "optimizer": run.opt.state_dict(),
                     "scheduler": run.sched.state_dict(), "best_state": run.best_state, "history": run.hist,
                     "epoch": epoch, "mean": run.mean, "std": run.std, "np_rng": run.rng.bit_generator.state,
-                    "torch_rng": torch.get_rng_state(), "input_size": list(input_size), "classes": list(classes)},
+                    "torch_rng": torch.get_rng_state(), "input_size": list(input_size), "classes": list(classes),
+                    "precision": precision},
                    part)
 
 
@@ -577,7 +584,7 @@ def train_classifier(
     run = _new_run(cfg, len(classes), steps, dev, mean, std, time.perf_counter() - t_load, init)
     ckpt = Path(cfg.checkpoint) if cfg.checkpoint else None
     if cfg.resume and ckpt is not None and ckpt.is_file():
-        _resume(run, ckpt, dev, cfg.input_size, classes)
+        _resume(run, ckpt, dev, cfg.input_size, classes, precision)
     hist = run.hist
     t0 = time.perf_counter() - hist["train_s"]
     stopped = "epochs"
@@ -598,7 +605,7 @@ def train_classifier(
             log(f"epoch {epoch + 1}/{cfg.epochs}: loss {rec['train_loss']:.4f} train acc {rec['train_acc']:.4f} "
                 f"val acc {val_acc:.4f}{extra} ({rec['epoch_s']:.0f} s)")
         if ckpt is not None:
-            _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes)
+            _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes, precision)
         if out_of_time:
             stopped = "time_limit"
             break
