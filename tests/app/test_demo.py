@@ -66,6 +66,18 @@ def test_every_flight_log_reads_back(demo):
     assert "FORCE" in set(tour.mode.phase)
 
 
+def test_cli_summary_names_both_networks_and_the_tours(demo, tmp_path, monkeypatch):
+    """The CLI's closing lines (without --json), from the toy run's metrics."""
+    _, m = demo
+    monkeypatch.setattr("aerotact.app.demo.run_demo", lambda *a, **k: m)
+    r = CliRunner().invoke(app, ["demo", "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    tc = m["texture_classifier"]
+    assert (f"texture classifier: test {tc['test_accuracy']:.1%} fp32, {tc['test_accuracy_int8']:.1%} int8 "
+            "(the tour flies texture_int8.onnx)") in r.output
+    assert "texture tour: per-step" in r.output and "kNN force RMSE" in r.output
+
+
 def test_cli_refuses_a_non_empty_out(tmp_path):
     (tmp_path / "x").write_text("keep me")
     r = CliRunner().invoke(app, ["demo", "--out", str(tmp_path)])

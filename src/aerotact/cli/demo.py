@@ -130,5 +130,8 @@ def demo(
     typer.echo(f"kNN force RMSE {fe['rmse_n']:.2f} N (paper {fe['paper_rmse_n']:.2f} N)")
     typer.echo("force RMSE [N] / in-plane position RMSE [mm] over {} seeds: ".format(ft["seeds"]) + ", ".join(
         f"{s} {ft[s]['force_rmse_n']:.2f} / {ft[s]['pos_rmse_mm']:.2f}" for s in ("ft", "tactile", "fused")))
+    tc = metrics["texture_classifier"]
+    typer.echo(f"texture classifier: test {tc['test_accuracy']:.1%} fp32, {tc['test_accuracy_int8']:.1%} int8 "
+               f"(the tour flies {Path(metrics['artifacts']['tour_texture_model']).name})")
     typer.echo(f"texture tour: per-step {tt['accuracy_per_step']:.1%}, post-contact {tt['accuracy_post_contact']:.0%}")
     typer.echo(f"report: {out / 'report.md'} (and report.html); total {metrics['timing']['total_s'] / 60:.1f} min")
