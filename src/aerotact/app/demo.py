@@ -207,7 +207,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
         quantize_onnx,
         train_classifier,
     )
-    from aerotact.perception.texture.train import resolve_precision
+    from aerotact.perception.texture.train import _pick_device, resolve_precision
 
     timing = {}
     n = profile.texture_per_class
@@ -246,7 +246,7 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
 
     # "auto" precision resolved on this machine: a model trained in bf16 is not reused for an fp32 run
     mparams = {"data": cache.digest("texture.h5"), "preset": profile.texture_preset, **preset,
-               "precision": resolve_precision(cfg.precision, "cuda" if torch.cuda.is_available() else "cpu"),
+               "precision": resolve_precision(cfg.precision, _pick_device(cfg.device)),
                "int8": {**_INT8, "onnx": onnx.__version__},
                "code": _code_digest(*_TRAIN_CODE), "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     # The per-epoch checkpoint is named after everything the model depends on, so an interrupted

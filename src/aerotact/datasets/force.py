@@ -295,16 +295,16 @@ def generate_split(
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     rig = rig or RigConfig()
     gel = gel or GelSightConfig()
-    w = executor.workers if executor is not None else workers
-    (out,) = _run_splits([(n, seed)], rig, gel, sensor_seed, progress, workers, executor, w)
+    (out,) = _run_splits([(n, seed)], rig, gel, sensor_seed, progress, workers, executor)
     ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
     return out, ref
 
 
 def _run_splits(splits: list[tuple[int, int]], rig: RigConfig, gel: GelSightConfig, sensor_seed: int,
-                progress, workers: int, executor, w: int) -> list[ForceSplit]:
-    """Simulate splits of ``(n, seed)`` presses, their chunks in one pool (or in place, or on
-    ``executor``), chunks sized for ``w`` workers; one :class:`ForceSplit` per split."""
+                progress, workers: int, executor) -> list[ForceSplit]:
+    """Simulate splits of ``(n, seed)`` presses, their chunks in one pool of ``workers`` (in
+    place for one), or on ``executor``; one :class:`ForceSplit` per split."""
+    w = executor.workers if executor is not None else workers
     d = 2 * rig.n_markers
     outs = [ForceSplit(
         features=np.zeros((n, d), np.float32),
@@ -332,19 +332,15 @@ def _run_splits(splits: list[tuple[int, int]], rig: RigConfig, gel: GelSightConf
         if progress is not None:
             progress(len(rows))
 
-    if executor is None and workers == 1:
-        for k, job in zip(where, jobs):
-            put(k, *_chunk(job))
-    else:
-        from aerotact.executor import make_executor
+    from aerotact.executor import make_executor
 
-        ex = executor or make_executor("local", workers)
-        try:
-            for o in ex.map(_chunk, jobs):  # in any order: each chunk says where it goes
-                put(where[o.index], *o.value)
-        finally:
-            if executor is None:
-                ex.close()
+    ex = executor or make_executor("local", workers)  # one worker: in this process
+    try:
+        for o in ex.map(_chunk, jobs):  # in any order: each chunk says where it goes
+            put(where[o.index], *o.value)
+    finally:
+        if executor is None:
+            ex.close()
     return outs
 
 
@@ -378,9 +374,8 @@ def generate_dataset(
             raise ValueError(f"{name} must be a positive integer, got {n!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    w = executor.workers if executor is not None else workers
     train, test = _run_splits([(n_train, seed * 2), (n_test, seed * 2 + 1)], rig, gel, sensor_seed, progress,
-                              workers, executor, w)
+                              workers, executor)
     ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
     meta = {
         "source": "simulated tabletop rig",

@@ -100,26 +100,18 @@ def _split_jobs(per_class: int, seed: int, code: int, cfg: TextureGenConfig, gel
 
 
 def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list]:
-    """Run groups of chunks (one group per split) in one pool, in place, or on ``executor``;
-    returns each group's rows in its chunks' order."""
-    flat = [(g, job) for g, jobs in enumerate(groups) for job in jobs]
-    rows: list[list] = [[] for _ in groups]
-
-    def put(i: int, r: list) -> None:
-        rows[flat[i][0]].extend(r)
-        if progress is not None:
-            progress(len(r))
-
-    if executor is None and workers == 1:
-        for i, (_, job) in enumerate(flat):
-            put(i, _chunk(job))
-        return rows
+    """Run groups of chunks (one group per split) in one pool of ``workers`` (in place for
+    one), or on ``executor``; returns each group's rows in its chunks' order."""
     from aerotact.executor import make_executor
 
-    ex = executor or make_executor("local", workers)
+    flat = [(g, job) for g, jobs in enumerate(groups) for job in jobs]
+    rows: list[list] = [[] for _ in groups]
+    ex = executor or make_executor("local", workers)  # one worker: in this process
     try:
         for o in ex.map(_chunk, [job for _, job in flat], ordered=True):
-            put(o.index, o.value)
+            rows[flat[o.index][0]].extend(o.value)
+            if progress is not None:
+                progress(len(o.value))
     finally:
         if executor is None:
             ex.close()
