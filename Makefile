@@ -20,8 +20,12 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/aerotact demo
 
+# One pytest worker per core (at most 8), a test module on one worker (its module fixtures run once).
+# `make test TEST_WORKERS=0` runs the suite in this process.
+TEST_WORKERS ?= auto
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --maxprocesses=8 --dist loadscope
 
 bench: $(STAMP)
 	$(BIN)/aerotact bench --json
