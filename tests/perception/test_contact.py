@@ -80,3 +80,20 @@ def test_zero_dwell_and_errors():
         TextureContactConfig(enter=0.3, leave=0.7)
     with pytest.raises(ValueError, match="< 1"):
         TextureContactConfig(enter=1.2, leave=0.3)
+
+
+def test_marker_signal_is_numpys_mean_of_norms_bit_for_bit():
+    # the float64 fast path runs the ufunc reductions of np.mean(np.linalg.norm(d, axis=1)): the same
+    # bits on any displacements; other arrays take those functions themselves
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 8, 9, 39, 63, 130):
+        for scale in (1e-6, 0.3, 7.0, 1e3):
+            d = scale * rng.standard_normal((n, 2))
+            want = float(np.mean(np.linalg.norm(d, axis=1)))
+            got = marker_signal_px(SimpleNamespace(displacement_px=d, frame_valid=True))
+            assert got == want or (np.isnan(got) and np.isnan(want))
+    d32 = rng.standard_normal((39, 2)).astype(np.float32)
+    assert marker_signal_px(SimpleNamespace(displacement_px=d32, frame_valid=True)) == float(
+        np.mean(np.linalg.norm(d32, axis=1)))
+    with pytest.warns(RuntimeWarning):  # no markers: NumPy's mean of nothing, as before
+        assert np.isnan(marker_signal_px(SimpleNamespace(displacement_px=np.zeros((0, 2)), frame_valid=True)))

@@ -150,4 +150,11 @@ def marker_signal_px(field) -> float | None:
     """Mean marker displacement [px] of a ``MarkerField``; None for an invalid frame."""
     if not field.frame_valid:
         return None
-    return float(np.mean(np.linalg.norm(field.displacement_px, axis=1)))
+    d = field.displacement_px
+    if type(d) is np.ndarray and d.dtype == np.float64 and d.ndim == 2 and len(d):
+        # np.mean(np.linalg.norm(d, axis=1)) by the two ufunc reductions those two run, the same
+        # bits without their Python layers (which cost ~10x the sums inside a flight, where
+        # they are cold: docs/performance.md)
+        r = np.sqrt(np.add.reduce(d * d, axis=1))
+        return float(np.add.reduce(r) / len(r))
+    return float(np.mean(np.linalg.norm(d, axis=1)))

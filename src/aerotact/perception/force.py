@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from aerotact.files import atomic_path, header_text, payload_sha256
+from aerotact.smallvec import all_finite
 
 __all__ = [
     "ForcePrediction",
@@ -84,7 +85,7 @@ def _check_xy(X: np.ndarray, F: np.ndarray | None = None) -> tuple[np.ndarray, n
         X = X[None, :]
     if X.ndim != 2 or X.shape[1] % 2 or X.shape[1] == 0:
         raise ValueError(f"features must have shape (n, 2N) with (dx, dy) per marker, got {X.shape}")
-    if not np.all(np.isfinite(X)):
+    if not all_finite(X):
         bad = np.argwhere(~np.isfinite(X))[0]
         raise ValueError(
             f"features contain NaN or inf (first at sample {bad[0]}, column {bad[1]}); "

@@ -51,6 +51,12 @@ class MarkerSource(IntEnum):
     """Not measured and no valid neighbours: the previous displacement is held (invalid)."""
 
 
+# The two sources of a frame's first pass as int8 scalars: np.where gives int8 without a cast,
+# and comparing with them skips the enum's conversion (every frame, docs/performance.md).
+_TRACKED8 = np.int8(MarkerSource.TRACKED)
+_LOST8 = np.int8(MarkerSource.LOST)
+
+
 @dataclass(frozen=True, eq=False)
 class MarkerField:
     """Marker motion in one frame relative to the no-contact reference.
@@ -300,7 +306,7 @@ class MarkerTracker:
         return img[yi, xi]
 
     def _field(self, disp: np.ndarray, source: np.ndarray, frame_valid: bool) -> MarkerField:
-        valid = (source != MarkerSource.LOST) & frame_valid
+        valid = source != _LOST8 if frame_valid else np.zeros(source.shape, dtype=bool)
         return MarkerField(
             reference_px=self.reference_px,
             position_px=self.reference_px + disp,
@@ -451,9 +457,10 @@ class MarkerTracker:
             )
             pos = nxt.reshape(-1, 2).astype(np.float64)
         disp, ok = self._checks(bmap, pos, status.reshape(-1))
-        source = np.where(ok, MarkerSource.TRACKED, MarkerSource.LOST).astype(np.int8)
-        lost = np.flatnonzero(~ok)
-        if len(lost):
+        source = np.where(ok, _TRACKED8, _LOST8)
+        n_ok = np.count_nonzero(ok)
+        if n_ok < self.n_markers:
+            lost = np.flatnonzero(~ok)
             measured = ok.copy()
             for i in lost:
                 est = self._neighbour_estimate(disp, ok, i)
@@ -468,8 +475,8 @@ class MarkerTracker:
                     source[i] = MarkerSource.INTERPOLATED
                 else:
                     disp[i] = self._prev_disp[i]
-            ok = measured
-        frame_valid = np.count_nonzero(ok) >= self.min_valid_fraction * self.n_markers
+            n_ok = np.count_nonzero(measured)
+        frame_valid = n_ok >= self.min_valid_fraction * self.n_markers
         if not frame_valid:
             return self._invalid()
         self._prev_disp = disp.copy()
