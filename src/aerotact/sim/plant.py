@@ -46,7 +46,7 @@ from aerotact.sensors.mocap import MotionCapture
 from aerotact.sim.disturbances import Wind
 from aerotact.sim.faults import FaultInjector
 from aerotact.sim.realism import PlantRealism, rod_bending
-from aerotact.smallvec import norm
+from aerotact.smallvec import all_finite, norm
 from aerotact.types import (
     AttitudeThrustCommand,
     BaseWrench,
@@ -260,7 +260,7 @@ class SimPlant:
         else:
             raise TypeError(f"the plant takes RotorThrustCommand or WrenchCommand, not {type(cmd).__name__}")
         n = self.vehicle.n_rotors
-        if thrusts.shape != (n,) or not math.isfinite(float(thrusts.sum())):
+        if thrusts.shape != (n,) or not all_finite(thrusts):
             raise ValueError(f"rotor thrust command at t={cmd.t} s must be {n} finite thrusts [N], got "
                              f"{np.asarray(thrusts).tolist()}")
         real = self.realism

@@ -23,12 +23,10 @@ cost.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from aerotact.smallvec import min_max
+from aerotact.smallvec import all_finite, min_max
 from aerotact.types import AllocationResult
 from aerotact.vehicle.params import VehicleModel
 
@@ -72,7 +70,7 @@ class Allocator:
         w = np.asarray(wrench, dtype=float)
         if w.shape != (6,):
             raise ValueError(f"wrench must have shape (6,), got {w.shape}")
-        if not math.isfinite(float(w.sum())):  # NaN and inf propagate through the sum
+        if not all_finite(w):
             raise ValueError(f"wrench must be finite, got {w.tolist()}")
         f = self.B_inv @ w
         f_lo, f_hi = min_max(f)

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from aerotact import jit
-from aerotact.smallvec import min_max
+from aerotact.smallvec import all_finite, min_max
 from aerotact.vehicle.params import VehicleModel
 
 __all__ = ["MotorModel"]
@@ -84,7 +84,7 @@ class MotorModel:
         allocator is responsible for bounds, the motor does not silently clip them.
         """
         T = np.asarray(thrusts, dtype=float)
-        if T.shape != self.omega.shape or not math.isfinite(float(T.sum())):
+        if T.shape != self.omega.shape or not all_finite(T):
             raise ValueError(f"thrusts must be a finite array of shape {self.omega.shape}, got {T}")
         w = np.sqrt(np.maximum(T, 0.0) / self.k_f)
         tol = 1e-6 * self.omega_max
