@@ -289,15 +289,22 @@ def generate_split(
     -------
     ForceSplit, and the reference positions (N, 2) of the tracked markers [px].
     """
-    if not isinstance(n, (int, np.integer)) or n <= 0:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    _check_sizes(workers, n=n)
     rig = rig or RigConfig()
     gel = gel or GelSightConfig()
     (out,) = _run_splits([(n, seed)], rig, gel, sensor_seed, progress, workers, executor)
     ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()
     return out, ref
+
+
+def _check_sizes(workers, **counts) -> None:
+    """``ValueError`` naming the first of ``counts`` (press counts) that is not a positive
+    integer, then ``workers``."""
+    for name, n in counts.items():
+        if not isinstance(n, (int, np.integer)) or n <= 0:
+            raise ValueError(f"{name} must be a positive integer, got {n!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
 
 
 def _run_splits(splits: list[tuple[int, int]], rig: RigConfig, gel: GelSightConfig, sensor_seed: int,
@@ -369,11 +376,7 @@ def generate_dataset(
 
     rig = rig or RigConfig()
     gel = gel or GelSightConfig()
-    for name, n in (("n_train", n_train), ("n_test", n_test)):
-        if not isinstance(n, (int, np.integer)) or n <= 0:
-            raise ValueError(f"{name} must be a positive integer, got {n!r}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    _check_sizes(workers, n_train=n_train, n_test=n_test)
     train, test = _run_splits([(n_train, seed * 2), (n_test, seed * 2 + 1)], rig, gel, sensor_seed, progress,
                               workers, executor)
     ref = _rig(rig, gel, sensor_seed).tracker.reference_px.copy()

@@ -77,17 +77,28 @@ def generate_split(
         Frames ordered class by class, then ``round(config.indenters * per_class)`` untextured
         indenter presses (label ``CONTACT_LABEL``; frame i from stream ``(seed, code, 1000, i)``).
     """
-    if not isinstance(per_class, (int, np.integer)) or isinstance(per_class, bool) or per_class <= 0:
-        raise ValueError(f"per_class must be a positive integer, got {per_class!r}")
+    _check_counts(per_class=per_class)
     if split not in SPLIT_CODES:
         raise ValueError(f"split={split!r}; allowed: {tuple(SPLIT_CODES)}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    _check_workers(workers)
     cfg = config or TextureGenConfig()
     gel = gel or GelSightConfig()
     code = SPLIT_CODES[split]
     jobs = _split_jobs(per_class, seed, code, cfg, gel, 64)
     return _assemble(_run_jobs([jobs], progress, workers, executor)[0], seed, code)
+
+
+def _check_counts(**counts) -> None:
+    """``ValueError`` naming the first of ``counts`` (frames per class) that is not a positive
+    integer (a bool is not one)."""
+    for name, n in counts.items():
+        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n <= 0:
+            raise ValueError(f"{name} must be a positive integer, got {n!r}")
+
+
+def _check_workers(workers) -> None:
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
 
 
 def _split_jobs(per_class: int, seed: int, code: int, cfg: TextureGenConfig, gel: GelSightConfig,
@@ -161,11 +172,8 @@ def generate_dataset(
     gel = gel or GelSightConfig()
     nv = val_per_class if val_per_class is not None else max(8, per_class // 5)
     nt = test_per_class if test_per_class is not None else max(8, per_class // 5)
-    for name, n in (("per_class", per_class), ("val_per_class", nv), ("test_per_class", nt)):
-        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n <= 0:
-            raise ValueError(f"{name} must be a positive integer, got {n!r}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    _check_counts(per_class=per_class, val_per_class=nv, test_per_class=nt)
+    _check_workers(workers)
     # One pool for the three splits, the small ones first in a piece per pair of workers: a
     # worker builds the sensors and panels of each split it renders (~6 s a split at the
     # default sizes), so two workers render val and test each alone, then share train.

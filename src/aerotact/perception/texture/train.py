@@ -404,9 +404,10 @@ def _resume(run: _Run, ckpt: Path, dev: str, input_size: Sequence[int], classes:
     if tuple(c["input_size"]) != tuple(input_size) or list(c["classes"]) != list(classes):
         raise ValueError(f"checkpoint {str(ckpt)!r} is for input {c['input_size']} and classes {c['classes']}; "
                          f"this run uses {list(input_size)} and {list(classes)}")
-    if c.get("precision", "fp32") != precision:
-        raise ValueError(f"checkpoint {str(ckpt)!r} was trained in {c.get('precision', 'fp32')}; this run trains in "
-                         f"{precision} (resume with precision {c.get('precision', 'fp32')!r}, or start afresh)")
+    trained = c.get("precision", "fp32")
+    if trained != precision:
+        raise ValueError(f"checkpoint {str(ckpt)!r} was trained in {trained}; this run trains in "
+                         f"{precision} (resume with precision {trained!r}, or start afresh)")
     run.model.load_state_dict(c["model"])
     run.opt.load_state_dict(c["optimizer"])
     run.sched.load_state_dict(c["scheduler"])
