@@ -6,6 +6,11 @@ code kept between processes), ``nogil=True`` and NumPy's error model (a division
 inf/NaN, as the NumPy passes it stands in for), without fastmath: a fixed sequence of IEEE
 operations, the same bits on every machine. Do not compile recursive functions: numba's cache
 does not load them safely in a second process (docs/performance.md).
+
+Every compiled function is registered (:func:`register`): :func:`signature_counts` says how
+many specialisations each holds in this process, so a caller can tell whether code compiled (or
+was loaded from the cache, a stall of milliseconds to seconds) while it ran: a flight on a
+vehicle compiles the stack's kernels before it arms (``aerotact.onboard.build.warm_up``).
 """
 
 from __future__ import annotations
@@ -15,11 +20,25 @@ try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e
 except Exception:  # noqa: BLE001 - any failure to load numba (missing, or an LLVM/Python mismatch)  # pragma: no cover
     _nb = None
 
-__all__ = ["AVAILABLE", "njit"]
+__all__ = ["AVAILABLE", "njit", "register", "signature_counts"]
 
 AVAILABLE = _nb is not None
+_REGISTRY: list = []   # every dispatcher made here or handed to register()
 
 
 def njit(fn):
     """``fn`` compiled as above, or None where numba is not available."""
-    return _nb.njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else None
+    return register(_nb.njit(cache=True, nogil=True, error_model="numpy")(fn)) if AVAILABLE else None
+
+
+def register(dispatcher):
+    """Add a numba dispatcher compiled elsewhere (other options than :func:`njit`'s) to the
+    registry; returns it."""
+    _REGISTRY.append(dispatcher)
+    return dispatcher
+
+
+def signature_counts() -> dict[str, int]:
+    """``{"module.function": specialisations}`` of every registered compiled function in this
+    process (compiled, or loaded from numba's cache, on its first call with those types)."""
+    return {f"{d.py_func.__module__}.{d.py_func.__qualname__}": len(d.signatures) for d in _REGISTRY}

@@ -33,15 +33,23 @@ def _knn():
     return est
 
 
-@pytest.fixture(scope="module")
-def hil_flight(tmp_path_factory):
-    """One HIL push with bad packets and a frame of another size on the way."""
-    log = tmp_path_factory.mktemp("hil") / "flight.mcap"
+def _fly_with_faults(log: str) -> dict:
     from aerotact.logs import FlightLog
 
     with FlightLog(log) as flog:
-        r = fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog,
-                    faults={"ft_short_at_s": 1.0, "ft_gap_at_s": 1.5, "frame_size_at_s": 2.0})
+        return fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog,
+                       faults={"ft_short_at_s": 1.0, "ft_gap_at_s": 1.5, "frame_size_at_s": 2.0})
+
+
+@pytest.fixture(scope="module")
+def hil_flight(tmp_path_factory):
+    """One HIL push with bad packets and a frame of another size on the way, its stack in a
+    fresh interpreter (as on a vehicle: no kernel compiled by an earlier test)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    log = tmp_path_factory.mktemp("hil") / "flight.mcap"
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
+        r = ex.submit(_fly_with_faults, str(log)).result(timeout=300)
     return r, log
 
 
@@ -57,6 +65,8 @@ def test_hil_push_flies_the_mission_through_the_protocols(hil_flight):
     # lock-step: a setpoint acts one control period after the state it answers (to the ms stamp)
     assert r["latency"]["setpoint_age_sim_s"]["median"] == pytest.approx(1 / 300, abs=1.1e-3)
     assert 0 < r["real_time_factor"] < 50
+    # the stack's kernels were ready before it armed: none compiled (a stall) in flight
+    assert r["warmed_up"] and r["compiled_in_flight"] == {}
 
 
 def test_bad_packets_and_a_frame_of_another_size_are_named_and_flown_through(hil_flight):
@@ -86,7 +96,7 @@ def test_a_silent_link_and_a_sensor_error_make_the_stack_retreat_then_the_failsa
 
     log = tmp_path / "flight.mcap"
     with FlightLog(log) as flog:
-        r = fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog, handover_s=0.3, linger_s=3.0,
+        r = fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog, handover_s=0.3, linger_s=3.0, silence_s=1.0,
                     faults={"ft_status_at_s": 1.0, "mute_mavlink_at_s": 2.0})
     assert not r["mission_done"] and r["ended"] == "handover"
     kinds = {(f["stream"], f["kind"]) for f in r["faults"]}

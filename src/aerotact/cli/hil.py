@@ -168,6 +168,6 @@ def hw_push(
          "flight_s": float(fl.data["t"][-1]) if len(fl.data["t"]) else 0.0, "flight_wall_s": fl.wall_s,
          "pacing": pacing, "faults": fl.faults, "stale_messages": fl.stream_log, "plant_counts": fl.counts,
          "netft": nd, "camera": fl.devices["camera"], "mavlink_link": fl.devices["mavlink"], "latency": fl.latency,
-         "mission": fl.mission}
+         "mission": fl.mission, "warmed_up": fl.warmed_up, "compiled_in_flight": fl.compiled_in_flight}
     r["real_time_factor"] = r["flight_s"] / fl.wall_s if fl.wall_s > 0 else None
     _report(r, as_json)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aerotact.jit import register
 from aerotact.smallvec import all_finite
 
 __all__ = ["KalmanFilter", "Innovation"]
@@ -214,11 +215,11 @@ def _predict_joseph(x, P, Q_rate, dt, z, H, R):  # pragma: no cover - compiled
 
 
 if _nb is not None:
-    _lu = _nb.njit(cache=True, nogil=True)(_lu)
-    _lu_solve = _nb.njit(cache=True, nogil=True)(_lu_solve)
-    _joseph_update = _nb.njit(cache=True, nogil=True)(_joseph_update)
+    _lu = register(_nb.njit(cache=True, nogil=True)(_lu))
+    _lu_solve = register(_nb.njit(cache=True, nogil=True)(_lu_solve))
+    _joseph_update = register(_nb.njit(cache=True, nogil=True)(_joseph_update))
     _joseph_update_c = _joseph_update
-    _predict_joseph_c = _nb.njit(cache=True, nogil=True)(_predict_joseph)
+    _predict_joseph_c = register(_nb.njit(cache=True, nogil=True)(_predict_joseph))
 else:  # pragma: no cover
     _joseph_update_c = _predict_joseph_c = None
 

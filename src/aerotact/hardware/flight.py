@@ -84,7 +84,9 @@ class HardwareFlight:
     """What a flight on devices gives: the stack's record (``t`` [s] stack time, ``push_used``,
     ``push_ft``, ``push_tac``, ``push_fused`` [N], ``p_est``, ``p_ref`` [m] (n, 3), ``phase``),
     its report, the plant's faults and counters, the link's and the devices' counters, the
-    protocol latencies, the link time of the stack's t = 0, the wall time."""
+    protocol latencies, the link time of the stack's t = 0, the wall time; the compiled kernels'
+    specialisations the warm-up made ready and those made during the flight (each a stall of
+    the loop: none, when the warm-up covers the flight), ``{"module.function": count}``."""
 
     data: dict
     mission: dict
@@ -96,6 +98,8 @@ class HardwareFlight:
     wall_s: float
     ended: str
     stream_log: list = field(default_factory=list)
+    warmed_up: dict = field(default_factory=dict)
+    compiled_in_flight: dict = field(default_factory=dict)
 
 
 def _rec_row(rows: dict, t: float, tel) -> None:
@@ -145,7 +149,8 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
         before its setpoints stop [s].
     """
     from aerotact.control.mission import Phase
-    from aerotact.onboard.build import build_stack
+    from aerotact import jit
+    from aerotact.onboard.build import build_stack, warm_up
     from aerotact.onboard.stack import StaleMessageError
     from aerotact.sim.scenarios import flight_duration_s, get_scenario
 
@@ -158,6 +163,9 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     t_max = max_s if max_s is not None else flight_duration_s(get_scenario("push"), config)
     start = plant.start(timeout_s=start_timeout_s)
     stack = build_stack(config, start, estimator=estimator, texture=texture)
+    # the kernels compile (or load) now, on the ground, not in the first ticks after arming
+    warmed = plant.idle_while(lambda: warm_up(stack, start))
+    jit_before = jit.signature_counts()
     wall0 = time.perf_counter()
     plant.engage(idle_setpoint(start.state), plant.link.offboard_prestream_s)
     rows: dict = {k: [] for k in ("t", "push_used", "push_ft", "push_tac", "push_fused", "p_est", "p_ref", "phase")}
@@ -206,6 +214,10 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
         stack.abandon()  # the texture recogniser's thread stops; the flight's own error is raised
         raise
     wall = time.perf_counter() - wall0
+    jit_after = jit.signature_counts()
+    compiled = {k: v - jit_before.get(k, 0) for k, v in jit_after.items() if v > jit_before.get(k, 0)}
+    if compiled:
+        log.warning("kernels compiled (or loaded) during the flight, each a stall of the loop: %s", compiled)
     plant.stop_setpoints()  # the autopilot's failsafe (offboard loss) takes over from here
     if ended == "done":
         plant.link.request_arm(False)
@@ -222,7 +234,7 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     from dataclasses import asdict
 
     return HardwareFlight(data, stack.report(), [asdict(f) for f in plant.faults], dict(plant.counts), devices, lat,
-                          plant._t_zero, wall, ended, stale)
+                          plant._t_zero, wall, ended, stale, warmed, compiled)
 
 
 def _stats(v) -> dict:

@@ -51,7 +51,7 @@ def hil_metrics(flight, truth: np.ndarray, config) -> dict:
 
 def fly_hil(config, *, estimator=None, texture=None, log_=None, faults: dict | None = None,
             max_s: float | None = None, handover_s: float = 1.0, timeout_s: float = 60.0,
-            linger_s: float = 0.0) -> dict:
+            linger_s: float = 0.0, silence_s: float = 3.0) -> dict:
     """Fly the push of ``config`` (``hardware_config``: autopilot state, attitude + thrust out)
     hardware-in-the-loop; the result dict of ``aerotact hil push`` (``mission_done``,
     ``force_rmse_n``, ``pos_rmse_mm``, ``netft_packets``, ``mavlink_setpoints``,
@@ -59,7 +59,10 @@ def fly_hil(config, *, estimator=None, texture=None, log_=None, faults: dict | N
 
     ``faults``: test faults of the vehicle process (``hil_vehicle.run_vehicle``). ``linger_s``:
     wall time the vehicle runs on after the stack stops (its failsafe's account is in
-    ``autopilot.events``).
+    ``autopilot.events``). ``silence_s``: wall time without an autopilot state after which the
+    stack calls the link silent; longer than a vehicle's 1 s, since in lock-step the stack waits
+    for an emulator that shares the machine (and compiles its simulator's kernels on first use,
+    e.g. at the first contact), which is slowness, not a dead link.
     """
     from aerotact.config import dump_config
     from aerotact.hardware.flight import fly_hardware, open_plant
@@ -82,7 +85,7 @@ def fly_hil(config, *, estimator=None, texture=None, log_=None, faults: dict | N
         ports = hello["ports"]
         plant = open_plant(config, f"tcp://127.0.0.1:{ports['frames']}", "127.0.0.1", ports["netft"],
                            f"udpout:127.0.0.1:{ports['mavlink']}", pacing="lockstep", counts_per_force=1_000_000,
-                           counts_per_torque=1_000_000, prestream_s=0.25)
+                           counts_per_torque=1_000_000, prestream_s=0.25, silence_s=silence_s)
         flight = fly_hardware(config, plant, estimator=estimator, texture=texture, log_=log_, max_s=max_s,
                               handover_s=handover_s)
         sp_sent = dict(plant.sp_wall)
@@ -127,7 +130,8 @@ def fly_hil(config, *, estimator=None, texture=None, log_=None, faults: dict | N
         "real_time_factor": sim_s / flight.wall_s if flight.wall_s > 0 else math.inf,
         "pacing": "lockstep", "latency": latency, "faults": flight.faults, "stale_messages": flight.stream_log,
         "plant_counts": flight.counts, "netft": nd, "camera": flight.devices["camera"],
-        "mavlink_link": flight.devices["mavlink"],
+        "mavlink_link": flight.devices["mavlink"], "warmed_up": flight.warmed_up,
+        "compiled_in_flight": flight.compiled_in_flight,
         "autopilot": {k: vc[k] for k in vc if k not in ("received",)}, "mission": flight.mission,
         "truth_metrics": "computed in the vehicle process's ground truth, joined after the flight",
     }

@@ -229,6 +229,34 @@ class HardwarePlant:
 
         return PlantStart(replace(st, t=0.0), ref)
 
+    def idle_while(self, fn):
+        """``fn()`` on a thread of its own while this thread keeps taking every stream (the
+        frame stream's sender drops a reader that falls half a second behind, and a UDP
+        socket's buffer drops what overflows it); ``fn``'s result, or its exception raised
+        here. For the work between :meth:`start` and :meth:`engage` (the stack's warm-up)."""
+        import threading
+
+        out: dict = {}
+
+        def run() -> None:
+            try:
+                out["value"] = fn()
+            except BaseException as exc:  # raised again in the caller's thread
+                out["error"] = exc
+
+        th = threading.Thread(target=run, name="aerotact-idle-work", daemon=True)
+        th.start()
+        while th.is_alive():
+            if self.pacing == "lockstep" and math.isfinite(self._autopilot_t()):
+                self._L = max(self._L, self._autopilot_t())
+            self._service()
+            self.netft.read_new(timeout_s=0.0)
+            self.camera.read(timeout_s=0.0)
+            th.join(0.005)
+        if "error" in out:
+            raise out["error"]
+        return out["value"]
+
     def engage(self, idle_setpoint, prestream_s: float, timeout_s: float = 5.0) -> None:
         """Stream ``idle_setpoint`` (an ``AttitudeThrustCommand`` that holds the vehicle on the
         ground), switch to OFFBOARD and arm. In lock-step each setpoint advances the emulator one

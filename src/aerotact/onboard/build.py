@@ -4,16 +4,24 @@ settings (``onboard.derive``), plan the mission. The stack's model of its vehicl
 
 from __future__ import annotations
 
+import copy
+import logging
+import time
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from aerotact.control.trajectory import Trajectory
 from aerotact.onboard.config import TextureConfig
 from aerotact.onboard.derive import mission_plan, resolve_onboard
 from aerotact.onboard.stack import OnboardStack
-from aerotact.types import PlantStart
+from aerotact.types import BaseWrench, ImuSample, MocapSample, PlantStart, Setpoint, StateEstimate, TactileFrame
 from aerotact.vehicle.params import VehicleModel
 
-__all__ = ["build_stack", "load_force_estimator", "load_texture_recognizer"]
+__all__ = ["build_stack", "load_force_estimator", "load_texture_recognizer", "warm_up"]
+
+log = logging.getLogger(__name__)
 
 
 def load_force_estimator(path: str | Path):
@@ -72,3 +80,80 @@ def build_stack(config, start: PlantStart, *, reference: Trajectory | None = Non
         texture = load_texture_recognizer(ob.texture.model, ob.texture)
     return OnboardStack(resolve_onboard(config, estimator.test_rmse_xyz_n), vehicle, start,
                         plan=mission_plan(config), force_estimator=estimator, texture=texture)
+
+
+def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dict[str, int]:
+    """Compile (or load from numba's cache) the kernels ``stack`` runs, before it flies.
+
+    A kernel compiles on its first call: on a fresh install the stack's first ticks after
+    arming would stall for seconds (the autopilot's offboard-loss failsafe fires after 0.5-1 s
+    without a setpoint), and even loading the machine code from the cache takes milliseconds
+    a kernel. So a flight on a vehicle runs ``seconds`` of ticks first on a copy of the stack,
+    standing at ``start`` on the ground: the messages of every stream the stack takes
+    (IMU at rest, mocap or the autopilot's estimate, F/T samples, ``start``'s tactile reference
+    frame at 30 Hz). The copy shares nothing with ``stack`` (its models are copied; no texture
+    network: that runs in PyTorch, not numba), so the flight is the same as without it.
+
+    Returns ``{"module.function": specialisations added}`` of the kernels it made ready.
+    """
+    from aerotact import jit
+
+    before = jit.signature_counts()
+    t0 = time.perf_counter()
+    tac = stack.tactile
+    skip = {} if tac is None else {id(tac.recognizer): None, id(tac.worker): None}
+    dry = copy.deepcopy(stack, skip)
+    if tac is not None:
+        dry.tactile.recognizer = dry.tactile.worker = None
+    st = start.state
+    g = float(stack.config.gravity_m_s2)
+    accel_B = st.R.T @ np.array([0.0, 0.0, g])  # the specific force at rest: +g up
+    ref = start.tactile_reference
+    dt = stack.dt
+    n = max(1, int(round(seconds / dt)))
+    frame_every = max(1, int(round(1.0 / (30.0 * dt))))
+    autopilot = stack.config.state_source == "autopilot"
+    for k in range(1, n + 1):
+        t = k * dt
+        dry.receive(ImuSample(t, np.zeros(3), accel_B.copy()))
+        if autopilot:
+            dry.receive(StateEstimate(t, replace(st, t=t)))
+        else:
+            dry.receive(MocapSample(t, t, st.p.copy(), st.R.copy()))
+        if stack.ft is not None:
+            dry.receive(BaseWrench(t, np.zeros(3), np.zeros(3)))
+            if ref is not None and k % frame_every == 0:
+                dry.receive(TactileFrame(k // frame_every, t, t, ref))
+        dry.step(t)
+    _warm_branches(dry, copy.deepcopy(stack.supervisor), start, (n + 1) * dt)
+    after = jit.signature_counts()
+    added = {name: after[name] - before.get(name, 0) for name in after if after[name] > before.get(name, 0)}
+    log.info("onboard stack warmed up in %.2f s: %d kernel specialisations made ready", time.perf_counter() - t0,
+             sum(added.values()))
+    return added
+
+
+def _warm_branches(dry: OnboardStack, sup, start: PlantStart, t: float) -> None:
+    """The calls a stack standing on the ground does not make, on the copy ``dry``: a holding
+    setpoint (the trajectory's are read-only arrays, a numba type of their own), force control,
+    and, on ``sup`` (a copy of the supervisor before any tick: the dry run's constant readings
+    made it find the F/T stuck and the camera frozen), the F/T-tactile agreement window (in force
+    control only)."""
+    st = start.state
+    xs = replace(st, t=t)
+    z = np.zeros(3)
+    hold = [st.p.copy(), z, st.R.copy()]
+    for a in hold:
+        a.flags.writeable = False
+    sp = Setpoint(t, hold[0], hold[1], hold[1], hold[2], hold[1])
+    dry.control.update(xs, sp, 0.0)
+    if dry.n_W is None:
+        return
+    dry.control.engage(xs)
+    dry.control.update(xs, sp, 1.0)
+    state_stream = "autopilot" if dry.config.state_source == "autopilot" else "mocap"
+    ages = {s: 0.0 for s in ("imu", "ft", "tactile", state_stream)}
+    pushes = {"ft": 1.0, "tactile": 1.0, "fused": 1.0}
+    c = sup.config
+    for k in range(int(round((c.jump_window_s + c.jump_base_s) / dry.dt)) + 2):
+        sup.check(t + k * dry.dt, ages, 0.0, None, z, z, pushes, True, False)
