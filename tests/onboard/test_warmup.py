@@ -2,6 +2,7 @@
 the flight after it is the one without it, bit for bit."""
 
 import numpy as np
+import pytest
 
 from aerotact import jit
 from aerotact.config import build_config
@@ -68,3 +69,37 @@ def test_signature_counts_follow_the_first_call_of_each_type():
     assert after[name] >= max(1, before[name])
     lk.frame_range(img.astype(np.uint16))  # another type: another specialisation
     assert jit.signature_counts()[name] == after[name] + 1
+
+
+class _Recogniser:
+    """A texture recogniser the warm-up must neither copy nor run (a network in PyTorch, on
+    its own thread)."""
+
+    referenced = False
+
+    def __init__(self):
+        self.frames = 0
+
+    def reset(self):
+        pass
+
+    def update(self, image, t):
+        self.frames += 1
+        return None
+
+    def __deepcopy__(self, memo):
+        raise AssertionError("the warm-up copied the texture recogniser")
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+def test_the_warm_up_leaves_the_texture_recogniser_alone(threaded):
+    cfg = build_config({"onboard": {"texture": {"threaded": threaded}}})
+    start = SimPlant(cfg, 0, P0, np.eye(3), airborne=False, contact_sensors=True).start()
+    rec = _Recogniser()
+    stack = build_stack(cfg, start, estimator=_knn(), texture=rec)
+    worker = stack.tactile.worker
+    try:
+        warm_up(stack, start, seconds=0.2)
+        assert rec.frames == 0 and stack.tactile.recognizer is rec and stack.tactile.worker is worker
+    finally:
+        stack.finish()

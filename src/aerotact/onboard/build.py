@@ -91,8 +91,9 @@ def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dic
     a kernel. So a flight on a vehicle runs ``seconds`` of ticks first on a copy of the stack,
     standing at ``start`` on the ground: the messages of every stream the stack takes
     (IMU at rest, mocap or the autopilot's estimate, F/T samples, ``start``'s tactile reference
-    frame at 30 Hz). The copy shares nothing with ``stack`` (its models are copied; no texture
-    network: that runs in PyTorch, not numba), so the flight is the same as without it.
+    frame at 30 Hz, each a frame late, as a camera's are). The copy shares nothing with
+    ``stack`` (its models are copied; no texture network: that runs in PyTorch, not numba), so
+    the flight is the same as without it.
 
     Returns ``{"module.function": specialisations added}`` of the kernels it made ready.
     """
@@ -122,8 +123,8 @@ def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dic
             dry.receive(MocapSample(t, t, st.p.copy(), st.R.copy()))
         if stack.ft is not None:
             dry.receive(BaseWrench(t, np.zeros(3), np.zeros(3)))
-            if ref is not None and k % frame_every == 0:
-                dry.receive(TactileFrame(k // frame_every, t, t, ref))
+            if ref is not None and k % frame_every == 0:  # captured a frame period before it arrives
+                dry.receive(TactileFrame(k // frame_every, t - (frame_every - 1) * dt, t, ref))
         dry.step(t)
     _warm_branches(dry, copy.deepcopy(stack.supervisor), start, (n + 1) * dt)
     after = jit.signature_counts()
