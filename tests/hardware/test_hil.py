@@ -67,6 +67,10 @@ def test_hil_push_flies_the_mission_through_the_protocols(hil_flight):
     assert 0 < r["real_time_factor"] < 50
     # the stack's kernels were ready before it armed: none compiled (a stall) in flight
     assert r["warmed_up"] and r["compiled_in_flight"] == {}
+    tick = r["latency"]["stack_tick_compute_s"]
+    assert abs(tick["n"] - (r["flight_s"] * 300 + 1)) <= 3 and tick["period_s"] == 1 / 300  # one a control tick
+    assert 0 < tick["median"] <= tick["p95"] <= tick["max"]
+    assert 0 <= tick["over_period"] < tick["n"]
 
 
 def test_bad_packets_and_a_frame_of_another_size_are_named_and_flown_through(hil_flight):

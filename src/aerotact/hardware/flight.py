@@ -84,7 +84,10 @@ class HardwareFlight:
     """What a flight on devices gives: the stack's record (``t`` [s] stack time, ``push_used``,
     ``push_ft``, ``push_tac``, ``push_fused`` [N], ``p_est``, ``p_ref`` [m] (n, 3), ``phase``),
     its report, the plant's faults and counters, the link's and the devices' counters, the
-    protocol latencies, the link time of the stack's t = 0, the wall time; the compiled kernels'
+    protocol latencies and the ticks' compute time (``latency["tick_compute_s"]``: median, p95,
+    max [s] from taking a tick's messages to sending its command, and ``over_period``, the ticks
+    longer than the control period), the link time of the stack's t = 0, the wall time; the
+    compiled kernels'
     specialisations the warm-up made ready and those made during the flight (each a stall of
     the loop: none, when the warm-up covers the flight), ``{"module.function": count}``."""
 
@@ -175,9 +178,11 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     phase_seen = None
     k = 0
     n_max = int(round(t_max / T))
+    compute: list[float] = []  # wall time from taking a tick's messages to sending its command [s]
     try:
         while k <= n_max:
             t = k * T
+            c0 = time.perf_counter()
             for msg in plant.sense(k, t):
                 try:
                     stack.receive(msg)
@@ -190,6 +195,7 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
                     t_finding = t
             cmd = stack.step(t)
             plant.apply(cmd)
+            compute.append(time.perf_counter() - c0)
             tel = stack.telemetry
             if k % rdiv == 0:
                 _rec_row(rows, t, tel)
@@ -231,6 +237,9 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     data = {k: np.asarray(v) for k, v in rows.items()}
     devices = {"netft": plant.netft.stats(), "camera": plant.camera.stats(), "mavlink": plant.link.counters()}
     lat = {k: _stats(v) for k, v in plant.latency.items()}
+    # whether the stack keeps up with its rate on this computer: a tick that computes longer
+    # than the period sends its command late
+    lat["tick_compute_s"] = {**_stats(compute), "over_period": int(sum(c > T for c in compute)), "period_s": T}
     from dataclasses import asdict
 
     return HardwareFlight(data, stack.report(), [asdict(f) for f in plant.faults], dict(plant.counts), devices, lat,
