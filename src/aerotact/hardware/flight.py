@@ -87,9 +87,9 @@ class HardwareFlight:
     protocol latencies and the ticks' compute time (``latency["tick_compute_s"]``: median, p95,
     max [s] from taking a tick's messages to sending its command, and ``over_period``, the ticks
     longer than the control period), the link time of the stack's t = 0, the wall time; the
-    compiled kernels'
-    specialisations the warm-up made ready and those made during the flight (each a stall of
-    the loop: none, when the warm-up covers the flight), ``{"module.function": count}``."""
+    compiled kernels' specialisations the warm-up made ready and those made during the flight
+    (each a stall of the loop: none, when the warm-up covers the flight),
+    ``{"module.function": count}``."""
 
     data: dict
     mission: dict
@@ -151,8 +151,8 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
         After a retreat the plant's findings caused: how long the stack's retreat streams
         before its setpoints stop [s].
     """
-    from aerotact.control.mission import Phase
     from aerotact import jit
+    from aerotact.control.mission import Phase
     from aerotact.onboard.build import build_stack, warm_up
     from aerotact.onboard.stack import StaleMessageError
     from aerotact.sim.scenarios import flight_duration_s, get_scenario

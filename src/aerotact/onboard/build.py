@@ -156,5 +156,6 @@ def _warm_branches(dry: OnboardStack, sup, start: PlantStart, t: float) -> None:
     ages = {s: 0.0 for s in ("imu", "ft", "tactile", state_stream)}
     pushes = {"ft": 1.0, "tactile": 1.0, "fused": 1.0}
     c = sup.config
+    f0 = np.zeros(3)  # (writeable, as the stack's forces are)
     for k in range(int(round((c.jump_window_s + c.jump_base_s) / dry.dt)) + 2):
-        sup.check(t + k * dry.dt, ages, 0.0, None, z, z, pushes, True, False)
+        sup.check(t + k * dry.dt, ages, 0.0, None, f0, f0, pushes, True, False)
