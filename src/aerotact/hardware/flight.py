@@ -165,9 +165,15 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
     rdiv = max(1, int(round(ob.rate_hz / record_hz)))
     t_max = max_s if max_s is not None else flight_duration_s(get_scenario("push"), config)
     start = plant.start(timeout_s=start_timeout_s)
-    stack = build_stack(config, start, estimator=estimator, texture=texture)
-    # the kernels compile (or load) now, on the ground, not in the first ticks after arming
-    warmed = plant.idle_while(lambda: warm_up(stack, start))
+
+    def ready():
+        # the models load (a texture network: up to seconds) and the kernels compile now, on
+        # the ground, while the plant keeps taking the streams; not in the first ticks after
+        # arming
+        built = build_stack(config, start, estimator=estimator, texture=texture)
+        return built, warm_up(built, start)
+
+    stack, warmed = plant.idle_while(ready)
     jit_before = jit.signature_counts()
     wall0 = time.perf_counter()
     plant.engage(idle_setpoint(start.state), plant.link.offboard_prestream_s)

@@ -233,7 +233,8 @@ class HardwarePlant:
         """``fn()`` on a thread of its own while this thread keeps taking every stream (the
         frame stream's sender drops a reader that falls half a second behind, and a UDP
         socket's buffer drops what overflows it); ``fn``'s result, or its exception raised
-        here. For the work between :meth:`start` and :meth:`engage` (the stack's warm-up)."""
+        here. For the work between :meth:`start` and :meth:`engage` (building the stack, its
+        models loaded, and its warm-up)."""
         import threading
 
         out: dict = {}
