@@ -49,13 +49,13 @@ class FtConfig(BlockConfig):
     bias_walk_nm_sqrt_s: float = Field(0.002, ge=0, description="Torque bias random walk [N m/sqrt(s)].")
 
 
-def _sample(phase, w, dt, vib, w_hover, dirs, m, force, torque, white, bias, k):  # pragma: no cover - compiled
+def _sample(phase, w, dt, vib, w_hover, dirs, m, force, torque, white, bias, k, f, q):  # pragma: no cover - compiled
     """One sample in one compiled call (:meth:`FtSensor.sample`): advances ``phase`` (n,) [rad]
-    in place by ``w dt``, returns the (3,) force and torque. The same operations as the Python
-    path except the vibration's sum over the rotors, here in rotor order (NumPy's ``amp @ dirs``
-    is a BLAS product, whose order and fused multiply-adds are its own)."""
-    f = np.empty(3)
-    q = np.empty(3)
+    in place by ``w dt``, writes the (3,) force and torque into ``f`` and ``q``. The same
+    operations as the Python path except the vibration's sum over the rotors, here in rotor order
+    (NumPy's ``amp @ dirs`` is a BLAS product, whose order and fused multiply-adds are its own).
+    The caller allocates ``f`` and ``q``: an array a compiled call returns costs ~0.6 us to hand
+    back to Python (numba boxes it through its type's pickle), more than the call's arithmetic."""
     v0 = 0.0
     v1 = 0.0
     v2 = 0.0
@@ -73,7 +73,6 @@ def _sample(phase, w, dt, vib, w_hover, dirs, m, force, torque, white, bias, k):
     q[0] = torque[0] + white[k, 3] + bias[k, 3]
     q[1] = torque[1] + white[k, 4] + bias[k, 4]
     q[2] = torque[2] + white[k, 5] + bias[k, 5]
-    return f, q
 
 
 _sample_c = jit.njit(_sample)
@@ -153,9 +152,10 @@ class FtSensor:
             w, f, q = rotor_speed_rad_s, force, torque
             if type(w) is not np.ndarray or type(f) is not np.ndarray or type(q) is not np.ndarray:
                 w, f, q = (np.asarray(a, dtype=float) for a in (w, f, q))
-            f, q = _sample_c(self._phase, w, self.dt, self.config.vibration_m_s2, self.w_hover, self._dirs,
-                             self.m_rod, f, q, self._white, self._bias_seq, k)
-            return BaseWrench(t, f, q)
+            f_out, q_out = np.empty(3), np.empty(3)
+            _sample_c(self._phase, w, self.dt, self.config.vibration_m_s2, self.w_hover, self._dirs, self.m_rod, f, q,
+                      self._white, self._bias_seq, k, f_out, q_out)
+            return BaseWrench(t, f_out, q_out)
         return self._sample_python(t, force, torque, rotor_speed_rad_s)
 
     def _next_noise(self) -> int:
