@@ -33,23 +33,37 @@ def _knn():
     return est
 
 
-def _fly_with_faults(log: str) -> dict:
+def _fly_with_faults(conn, log: str) -> None:
     from aerotact.logs import FlightLog
 
-    with FlightLog(log) as flog:
-        return fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog,
-                       faults={"ft_short_at_s": 1.0, "ft_gap_at_s": 1.5, "frame_size_at_s": 2.0})
+    try:
+        with FlightLog(log) as flog:
+            r = fly_hil(hardware_config(SHORT), estimator=_knn(), log_=flog,
+                        faults={"ft_short_at_s": 1.0, "ft_gap_at_s": 1.5, "frame_size_at_s": 2.0})
+        conn.send(("ok", r))
+    except BaseException as exc:  # the parent fails the fixture with it
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
 
 @pytest.fixture(scope="module")
 def hil_flight(tmp_path_factory):
     """One HIL push with bad packets and a frame of another size on the way, its stack in a
     fresh interpreter (as on a vehicle: no kernel compiled by an earlier test)."""
-    from concurrent.futures import ProcessPoolExecutor
-
     log = tmp_path_factory.mktemp("hil") / "flight.mcap"
-    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
-        r = ex.submit(_fly_with_faults, str(log)).result(timeout=300)
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_fly_with_faults, args=(child, str(log)))  # not a daemon: it starts the vehicle's
+    proc.start()
+    try:
+        if not parent.poll(300):
+            pytest.fail("the HIL flight gave no result within 300 s")
+        kind, r = parent.recv()
+    finally:
+        proc.join(30)
+        if proc.is_alive():
+            proc.kill()
+    if kind != "ok":
+        pytest.fail(f"the HIL flight failed: {r}")
     return r, log
 
 
