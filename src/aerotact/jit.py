@@ -20,7 +20,7 @@ try:  # numba is a dependency; the NumPy passes stand in where it cannot load (e
 except Exception:  # noqa: BLE001 - any failure to load numba (missing, or an LLVM/Python mismatch)  # pragma: no cover
     _nb = None
 
-__all__ = ["AVAILABLE", "njit", "register", "signature_counts"]
+__all__ = ["AVAILABLE", "njit", "register", "signature_counts", "compiled_since"]
 
 AVAILABLE = _nb is not None
 _REGISTRY: list = []   # every dispatcher made here or handed to register()
@@ -42,3 +42,9 @@ def signature_counts() -> dict[str, int]:
     """``{"module.function": specialisations}`` of every registered compiled function in this
     process (compiled, or loaded from numba's cache, on its first call with those types)."""
     return {f"{d.py_func.__module__}.{d.py_func.__qualname__}": len(d.signatures) for d in _REGISTRY}
+
+
+def compiled_since(before: dict[str, int]) -> dict[str, int]:
+    """``{"module.function": specialisations added}`` since the :func:`signature_counts` snapshot
+    ``before`` (the functions that gained none left out)."""
+    return {name: n - before.get(name, 0) for name, n in signature_counts().items() if n > before.get(name, 0)}

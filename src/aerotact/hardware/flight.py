@@ -226,8 +226,7 @@ def fly_hardware(config, plant, *, estimator=None, texture=None, log_=None, max_
         stack.abandon()  # the texture recogniser's thread stops; the flight's own error is raised
         raise
     wall = time.perf_counter() - wall0
-    jit_after = jit.signature_counts()
-    compiled = {k: v - jit_before.get(k, 0) for k, v in jit_after.items() if v > jit_before.get(k, 0)}
+    compiled = jit.compiled_since(jit_before)
     if compiled:
         log.warning("kernels compiled (or loaded) during the flight, each a stall of the loop: %s", compiled)
     plant.stop_setpoints()  # the autopilot's failsafe (offboard loss) takes over from here

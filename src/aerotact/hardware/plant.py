@@ -162,6 +162,14 @@ class HardwarePlant:
         got = self.link.latest("ODOMETRY") or self.link.latest("ATTITUDE_QUATERNION")
         return -math.inf if got is None else autopilot_time(got[1])
 
+    def _follow_autopilot_clock(self) -> None:
+        """Lock-step, before the stack's setpoints drive it: the emulator runs on its own, so the
+        link's time follows the newest autopilot stamp."""
+        if self.pacing == "lockstep":
+            t = self._autopilot_t()
+            if math.isfinite(t):
+                self._L = max(self._L, t)
+
     def _wait_lockstep(self, timeout_s: float) -> bool:
         """Poll the link until a new autopilot state arrives (the emulator stepped one tick on
         the setpoint just sent), and take its stamp as the link's time; False after
@@ -204,9 +212,7 @@ class HardwarePlant:
         alive = {"heartbeat": False, "state": False, "imu": False, "ft": False, "tactile": False}
         ref = tactile_reference
         while not all(alive.values()) and time.monotonic() < deadline:
-            if self.pacing == "lockstep" and math.isfinite(self._autopilot_t()):
-                # the emulator runs on its own until a setpoint stream begins: follow its clock
-                self._L = max(self._L, self._autopilot_t())
+            self._follow_autopilot_clock()
             self._service()
             alive["heartbeat"] = self.link.status().connected
             alive["state"] = self.link.state_estimate(max_age_s=math.inf) is not None
@@ -248,8 +254,7 @@ class HardwarePlant:
         th = threading.Thread(target=run, name="aerotact-idle-work", daemon=True)
         th.start()
         while th.is_alive():
-            if self.pacing == "lockstep" and math.isfinite(self._autopilot_t()):
-                self._L = max(self._L, self._autopilot_t())
+            self._follow_autopilot_clock()
             self._service()
             self.netft.read_new(timeout_s=0.0)
             self.camera.read(timeout_s=0.0)
@@ -299,8 +304,7 @@ class HardwarePlant:
     def _tick_idle(self, sp) -> None:
         from dataclasses import replace
 
-        if self.pacing == "lockstep" and math.isfinite(self._autopilot_t()):
-            self._L = max(self._L, self._autopilot_t())
+        self._follow_autopilot_clock()
         self.link.send_command(replace(sp, t=self._L), saturate=True)
         self._advance_link()
         self.netft.read_new(timeout_s=0.0)

@@ -127,8 +127,7 @@ def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dic
                 dry.receive(TactileFrame(k // frame_every, t - (frame_every - 1) * dt, t, ref))
         dry.step(t)
     _warm_branches(dry, copy.deepcopy(stack.supervisor), start, (n + 1) * dt)
-    after = jit.signature_counts()
-    added = {name: after[name] - before.get(name, 0) for name in after if after[name] > before.get(name, 0)}
+    added = jit.compiled_since(before)
     log.info("onboard stack warmed up in %.2f s: %d kernel specialisations made ready", time.perf_counter() - t0,
              sum(added.values()))
     return added
