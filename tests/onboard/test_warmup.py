@@ -10,17 +10,9 @@ from aerotact.onboard.build import build_stack, warm_up
 from aerotact.sim.plant import SimPlant
 from aerotact.types import BaseWrench, ImuSample, MocapSample
 
+from ..sim.golden_flights import golden_knn as _knn  # a fresh small kNN per call
+
 P0 = np.array([0.0, 0.0, 0.3])
-
-
-def _knn():
-    from aerotact.datasets.force import generate_split
-    from aerotact.perception.force import KnnEstimator
-
-    sp, _ = generate_split(120, seed=5)
-    est = KnnEstimator(k=10).fit(sp.features, sp.forces)
-    est.test_rmse_xyz_n = (0.8, 0.8, 2.0)
-    return est
 
 
 def _fly(stack, start, n: int = 120) -> list:
