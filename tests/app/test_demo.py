@@ -10,7 +10,7 @@ from aerotact.app.demo import DemoProfile, run_demo
 from aerotact.cli import app
 
 TOY = DemoProfile("toy", force_train=150, force_test=50, texture_per_class=12, texture_preset="quick", seeds=1,
-                  tour_passes=1, push_force_time_s=2.0, tour_force_time_s=2.0)
+                  tour_passes=1, push_force_time_s=2.0, tour_force_time_s=2.0, texture_input_size="48x64")
 
 
 @pytest.fixture(scope="module")
@@ -44,12 +44,14 @@ def test_metrics_schema_and_files(demo):
     assert art["tour_texture_model"] == art["texture_model_int8"] != art["texture_model"]
     tc = m["texture_classifier"]
     assert 0 <= tc["test_accuracy_int8"] <= 1 and tc["precision"] in ("fp32", "bf16")
+    assert tc["input_size"] == [48, 64]  # the profile's, not the quick preset's 64 x 80
     for name in ("report.md", "report.html", "force_traces.png", "texture_tour.png", "texture_confusion.png",
                  "tactile_strip.png", "top_view.png", "force_estimation.png"):
         assert (out / name).stat().st_size > 1000, name
     md = (out / "report.md").read_text()
     assert "Table II" in md and "0.91" in md and "93.4%" in md
     assert "the int8 network" in md and "The tour flies `texture_int8.onnx`" in md
+    assert "input 48x64" in md and "touching each of the six panels once" in md
     assert "data:image/png;base64," in (out / "report.html").read_text()
 
 

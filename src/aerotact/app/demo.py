@@ -64,6 +64,10 @@ class DemoProfile:
         The tour recognises textures with the int8 network (``texture.quantize_onnx``, static
         ranges from 128 validation frames: the onboard choice, 4x faster than fp32 on one core
         at 64 x 80) rather than the fp32 export; both are evaluated on the test frames.
+    texture_input_size : str, optional
+        Network input ``"HxW"`` instead of the preset's. The quick demo trains the quick preset at
+        48 x 64 (its own 64 x 80 costs 1.4x the training: the demo's 4 minutes; over five seeds
+        98.3 % test accuracy against 98.8 % over six at 64 x 80; docs/performance.md, issue 18).
     """
 
     name: str
@@ -77,10 +81,12 @@ class DemoProfile:
     push_force_time_s: float = 12.0
     tour_force_time_s: float = 11.0
     tour_int8: bool = True
+    texture_input_size: str | None = None
 
 
 PROFILES = {
-    "quick": DemoProfile("quick", 3000, 500, 200, "quick", 3),
+    # the tour touches each panel once, as the paper's flights did
+    "quick": DemoProfile("quick", 3000, 500, 200, "quick", 3, tour_passes=1, texture_input_size="48x64"),
     "paper": DemoProfile("paper", 10_000, 1300, 3000, "paper", 10),
 }
 
@@ -231,7 +237,8 @@ def _texture_stage(profile: DemoProfile, cache: ArtifactCache, progress: Progres
     progress.done("texture_data", timing["texture_data"])
 
     t0 = time.perf_counter()
-    preset = TRAIN_PRESETS[profile.texture_preset]
+    preset = {**TRAIN_PRESETS[profile.texture_preset],
+              **({"input_size": profile.texture_input_size} if profile.texture_input_size else {})}
     cfg = TrainConfig(input_size=parse_input_size(preset["input_size"]), epochs=preset["epochs"], lr=preset["lr"],
                       seed=0, num_threads=min(2, os.cpu_count() or 1), precision=preset.get("precision", "fp32"))
     ds = load_dataset(data_path)

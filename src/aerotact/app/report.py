@@ -258,6 +258,11 @@ def _figures(out: Path, ts: dict, kept: list, tour, force_dataset, force_model, 
     return figs
 
 
+def _times(n: int) -> str:
+    """1 -> 'once', 2 -> 'twice', n -> 'n times'."""
+    return {1: "once", 2: "twice"}.get(int(n), f"{int(n)} times")
+
+
 def _intro_blocks(metrics: dict) -> list:
     """Title, what the run did (its profile and total time) and where the paper's numbers come from."""
     prof, ft, tv = metrics["profile"], metrics["force_tracking"], metrics["timing"]
@@ -266,7 +271,7 @@ def _intro_blocks(metrics: dict) -> list:
         ("p", f"Profile **{prof['name']}**: {prof['force_train']:,} + {prof['force_test']:,} calibration presses, "
               f"{prof['texture_per_class']:,} texture frames per class ({prof['texture_preset']} training), "
               f"{ft['seeds']} push flights per force source, a texture tour touching each of the six panels "
-              f"{prof['tour_passes']} times. Everything is simulated (MuJoCo vehicle and wall, simulated GelSight "
+              f"{_times(prof['tour_passes'])}. Everything is simulated (MuJoCo vehicle and wall, simulated GelSight "
               f"and F/T sensors) and goes through the real perception, estimation and control code. "
               f"Total {tv['total_s'] / 60:.1f} min before the report was written."),
         ("p", "Paper: Guo, He, Mousaei, Geng, Shi, Scherer, \"Aerial Interaction with Tactile Sensing\" (CMU). "

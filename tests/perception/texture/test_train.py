@@ -61,6 +61,24 @@ def test_resumed_training_gives_the_weights_of_an_uninterrupted_one(tmp_path):
     assert [e["val_acc"] for e in h2["epochs"]] == [e["val_acc"] for e in h["epochs"]]
 
 
+def test_the_checkpoint_is_written_after_the_first_and_last_epoch_and_when_its_interval_has_passed(tmp_path,
+                                                                                                     monkeypatch):
+    import aerotact.perception.texture.train as train_mod
+
+    written = []
+    save = train_mod._save_checkpoint
+    monkeypatch.setattr(train_mod, "_save_checkpoint", lambda run, ck, epoch, *a: (written.append(epoch),
+                                                                                     save(run, ck, epoch, *a)))
+    tr, va = SyntheticFrames(2, 0), SyntheticFrames(1, 1)
+    kw = {"input_size": (32, 40), "epochs": 4, "batch_size": 7, "num_threads": 2, "patience": 0,
+          "checkpoint": str(tmp_path / "r.ckpt")}
+    train_classifier(tr, va, TrainConfig(**kw, checkpoint_every_s=1e9))
+    assert written == [0, 3] and load_checkpoint(tmp_path / "r.ckpt")["epoch"] == 3
+    written.clear()
+    train_classifier(tr, va, TrainConfig(**kw, checkpoint_every_s=0))
+    assert written == [0, 1, 2, 3]
+
+
 def test_planted_checkpoint_is_refused_and_never_run(tmp_path):
     marker = tmp_path / "pwned"
     ck = tmp_path / "evil.ckpt"

@@ -7,8 +7,9 @@ Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the we
      best validation epoch, and the training history.
 
 AdamW, one-cycle LR, augmentation applied to a frame and its reference alike (light ranges, and
-the sensor-variation ranges on a fraction ``variation_fraction`` of the frames; :class:`TrainConfig`), early stopping on validation accuracy, a checkpoint
-after every epoch and resume from it; fine-tuning starts from a trained model
+the sensor-variation ranges on a fraction ``variation_fraction`` of the frames; :class:`TrainConfig`),
+early stopping on validation accuracy, a checkpoint after the first and the last epoch and every
+``checkpoint_every_s`` between, and resume from it; fine-tuning starts from a trained model
 (``TrainConfig.init_model``). PyTorch is imported only when training starts.
 
 The checkpoint (format ``aerotact.texture-checkpoint/1``) holds only tensors, dicts, lists
@@ -131,7 +132,13 @@ class TrainConfig(BlockConfig):
     weights_path: str | None = Field(
         None, description="Local ResNet18 weights to start from (offline; see build_resnet18).")
     checkpoint: str | None = Field(
-        None, description="File written after every epoch (model, optimiser, schedule, RNG states, history).")
+        None, description="File written after epochs (model, optimiser, schedule, RNG states, history; see "
+        "checkpoint_every_s).")
+    checkpoint_every_s: float = Field(
+        30.0, ge=0, description="[s] The checkpoint is written after the first and the last epoch, and after any "
+        "other epoch that ends this long or longer after the last write, so an interrupted run repeats at most "
+        "this much and an epoch; 0: after every epoch. A write costs ~0.3 s (the weights and AdamW's two moments), "
+        "2-3 % of a quick-preset epoch; a paper-preset epoch (minutes) is written every time.")
     resume: bool = Field(False, description="Continue from checkpoint when it exists.")
     time_limit_s: float | None = Field(
         None, ge=0, description="[s] Stop (after the current step) when training has run this long; the best "
@@ -589,6 +596,7 @@ def train_classifier(
     hist = run.hist
     t0 = time.perf_counter() - hist["train_s"]
     stopped = "epochs"
+    t_written = -math.inf  # the first epoch of a run is always written
     for epoch in range(run.next_epoch, cfg.epochs):
         te = time.perf_counter()
         loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id,
@@ -605,8 +613,10 @@ def train_classifier(
             extra = "" if val_contact is None else f", contact-only frames as contact {val_contact:.4f}"
             log(f"epoch {epoch + 1}/{cfg.epochs}: loss {rec['train_loss']:.4f} train acc {rec['train_acc']:.4f} "
                 f"val acc {val_acc:.4f}{extra} ({rec['epoch_s']:.0f} s)")
-        if ckpt is not None:
+        ends = epoch + 1 == cfg.epochs or out_of_time or (cfg.patience > 0 and bad >= cfg.patience)
+        if ckpt is not None and (ends or time.perf_counter() - t_written >= cfg.checkpoint_every_s):
             _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes, precision)
+            t_written = time.perf_counter()
         if out_of_time:
             stopped = "time_limit"
             break
