@@ -170,3 +170,11 @@ def test_texture_tour_cli_bad_inputs(tmp_path):
     assert r.exit_code == 2 and "not found" in r.output
     r = run(app, ["scenarios", "--json"])
     assert "texture_tour" in json.loads(r.stdout)["scenarios"]
+
+
+def test_a_profile_with_an_impossible_input_size_fails_before_anything_is_built(tmp_path):
+    from dataclasses import replace
+
+    with pytest.raises(ValueError, match="texture_input_size.*multiple of 8"):
+        run_demo(replace(TOY, texture_input_size="50x64"), tmp_path / "out", cache_dir=tmp_path / "cache")
+    assert not (tmp_path / "cache").exists()

@@ -427,6 +427,13 @@ def run_demo(
     # after the datasets and models)
     build_config(*layers)
     tour_config(*layers, passes=prof.tour_passes)
+    if prof.texture_input_size is not None:
+        from aerotact.perception.texture import parse_input_size
+
+        try:
+            parse_input_size(prof.texture_input_size)
+        except ValueError as exc:
+            raise ValueError(f"profile {prof.name!r}: texture_input_size: {exc}") from None
     out = Path(out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "logs").mkdir(exist_ok=True)

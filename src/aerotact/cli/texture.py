@@ -201,7 +201,8 @@ def train_texture(
         ckpt = Path(str(out) + ".ckpt")
         if resume and not ckpt.is_file():
             raise InputError(f"--resume: there is no checkpoint {str(ckpt)!r} to continue from (training writes it "
-                             "beside --out after its first epoch and then every 30 s); leave --resume out to start afresh")
+                             "beside --out after its first epoch and then every 30 s); leave --resume out to start "
+                             "afresh")
         ds = load_texture_data(data, **kw)
         if "train" not in ds.splits or "val" not in ds.splits:
             raise InputError(f"{str(data)!r} needs train and val splits; it has {sorted(ds.splits)}")
