@@ -85,7 +85,7 @@ class DemoProfile:
 
 
 PROFILES = {
-    # the tour touches each panel once, as the paper's flights did
+    # the tour touches each panel once: one contact per texture, as in the paper
     "quick": DemoProfile("quick", 3000, 500, 200, "quick", 3, tour_passes=1, texture_input_size="48x64"),
     "paper": DemoProfile("paper", 10_000, 1300, 3000, "paper", 10),
 }
