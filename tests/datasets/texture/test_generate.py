@@ -72,6 +72,9 @@ def test_dataset_in_one_pool_gives_the_splits_frames(small_config):
 
     same(td.generate_dataset(2, 3, 1, 2, config=small_config, workers=2), small_config,
          {"train": 2, "val": 1, "test": 2})
+    # train in two chunks on the two workers: its tiles built once between them (rig.shared_tiles)
+    same(td.generate_dataset(10, 3, 1, 1, config=small_config, workers=2), small_config,
+         {"train": 10, "val": 1, "test": 1})
     cfg = with_fields(small_config, indenters=0.5)
     seen = []
     ds = td.generate_dataset(10, 3, 2, 2, config=cfg, executor=SerialExecutor(4), progress=seen.append)
@@ -81,3 +84,31 @@ def test_dataset_in_one_pool_gives_the_splits_frames(small_config):
     for bad, field in (({"val_per_class": 0}, "val_per_class"), ({"workers": 0}, "workers")):
         with pytest.raises(ValueError, match=field):
             td.generate_dataset(1, 0, **{"val_per_class": 1, **bad})
+
+
+def test_shared_tiles_are_built_once_between_processes_and_equal_the_built_ones(tmp_path):
+    from aerotact.datasets.texture.rig import shared_tiles
+
+    built = []
+
+    def build(key):
+        built.append(key)
+        return np.random.default_rng(list(key)).standard_normal((5, 7))
+
+    keys = [(1, 0), (1, 1), (2, 0)]
+    own = {k: build(k) for k in keys}
+    built.clear()
+    first = shared_tiles(keys, build, tmp_path)  # claims and saves every tile
+    assert built == keys and sorted(p.name for p in tmp_path.glob("*.npy")) == [
+        "tile_1_0.npy", "tile_1_1.npy", "tile_2_0.npy"]
+    built.clear()
+    second = shared_tiles(keys, build, tmp_path)  # another process on the same folder: loads them
+    assert built == [] and list(second) == keys
+    assert all(np.array_equal(first[k], own[k]) and np.array_equal(second[k], own[k]) for k in keys)
+    # a folder this process cannot see, and a claim whose process never delivered: built here
+    assert np.array_equal(shared_tiles(keys, build, tmp_path / "absent")[(2, 0)], own[(2, 0)])
+    built.clear()
+    (tmp_path / "late").mkdir()
+    (tmp_path / "late" / "tile_1_0.claim").touch()
+    got = shared_tiles(keys, build, tmp_path / "late", wait_s=0.05)
+    assert built == [(1, 1), (2, 0), (1, 0)] and np.array_equal(got[(1, 0)], own[(1, 0)])

@@ -4,6 +4,8 @@ processes when asked), each frame from its own seeded stream."""
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from collections.abc import Callable
 
 import numpy as np
@@ -27,8 +29,8 @@ _INDENT_STREAM = 1000
 
 
 def _chunk(args):
-    cfg, gel, seed, code, items = args
-    rig = rig_for(cfg, gel, seed, code)
+    cfg, gel, seed, code, items, tile_dir = args
+    rig = rig_for(cfg, gel, seed, code, tile_dir)
     out = []
     for label, idx in items:
         stream = _INDENT_STREAM if label == CONTACT_LABEL else int(label)
@@ -66,7 +68,8 @@ def generate_split(
     progress : callable(k)
         Called with the number of frames just finished.
     workers : int
-        Processes (each builds its sensors and panels once, ~0.5 s per sensor, ~0.4 s per tile).
+        Processes (each builds its sensors once, ~0.5 s per sensor; the split's panel tiles,
+        ~0.3 s each, are built once between them in a shared temporary folder).
     executor : aerotact.executor.Executor, optional
         Where the chunks of frames run instead (a Ray cluster, a pool the caller keeps); the
         frames are the same on any.
@@ -107,7 +110,7 @@ def _split_jobs(per_class: int, seed: int, code: int, cfg: TextureGenConfig, gel
     then the indenter presses)."""
     items = [(c, i) for c in range(len(TEXTURE_CLASSES)) for i in range(per_class)]
     items += [(CONTACT_LABEL, i) for i in range(n_indenters(cfg, per_class))]
-    return [(cfg, gel, int(seed), code, items[lo:lo + step]) for lo in range(0, len(items), step)]
+    return [(cfg, gel, int(seed), code, items[lo:lo + step], None) for lo in range(0, len(items), step)]
 
 
 def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list]:
@@ -115,17 +118,27 @@ def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list
     one), or on ``executor``; returns each group's rows in its chunks' order."""
     from aerotact.executor import make_executor
 
-    flat = [(g, job) for g, jobs in enumerate(groups) for job in jobs]
+    w = executor.workers if executor is not None else workers
     rows: list[list] = [[] for _ in groups]
     ex = executor or make_executor("local", workers)  # one worker: in this process
-    try:
-        for o in ex.map(_chunk, [job for _, job in flat], ordered=True):
-            rows[flat[o.index][0]].extend(o.value)
-            if progress is not None:
-                progress(len(o.value))
-    finally:
-        if executor is None:
-            ex.close()
+    # A split in several chunks on several workers: its tiles are built once between them, in
+    # a folder they share (rig.shared_tiles; a worker that cannot see it builds its own).
+    with tempfile.TemporaryDirectory(prefix="aerotact-tiles-") as tmp:
+        flat = []
+        for g, jobs in enumerate(groups):
+            share = None
+            if w > 1 and len(jobs) > 1:
+                share = os.path.join(tmp, str(g))
+                os.mkdir(share)
+            flat += [(g, (*job[:-1], share)) for job in jobs]
+        try:
+            for o in ex.map(_chunk, [job for _, job in flat], ordered=True):
+                rows[flat[o.index][0]].extend(o.value)
+                if progress is not None:
+                    progress(len(o.value))
+        finally:
+            if executor is None:
+                ex.close()
     return rows
 
 
@@ -175,8 +188,9 @@ def generate_dataset(
     _check_counts(per_class=per_class, val_per_class=nv, test_per_class=nt)
     _check_workers(workers)
     # One pool for the three splits, the small ones first in a piece per pair of workers: a
-    # worker builds the sensors and panels of each split it renders (~6 s a split at the
-    # default sizes), so two workers render val and test each alone, then share train.
+    # worker builds the sensors and panels of each split it renders (~7 s a split at the
+    # default sizes), so two workers render val and test each alone, then share train, whose
+    # tiles they build once between them (rig.shared_tiles).
     w = executor.workers if executor is not None else workers
     sizes = {"train": per_class, "val": nv, "test": nt}
     groups = {}

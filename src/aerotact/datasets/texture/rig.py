@@ -4,6 +4,11 @@ class drawn from them (the draws are listed in the package docstring)."""
 from __future__ import annotations
 
 import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +27,7 @@ from aerotact.sensors.gelsight.sensor import GelSightModel
 from aerotact.sensors.gelsight.textures import make_texture, sample_patch
 from aerotact.types import CONTACT_LABEL, TEXTURE_CLASSES
 
-__all__ = ["TextureRig", "rig_for"]
+__all__ = ["TextureRig", "rig_for", "shared_tiles"]
 
 # The kinds of a ``none`` frame, in the order of ``TextureGenConfig.none_mix``.
 _NONE_KINDS = (FrameKind.FREE, FrameKind.NEAR, FrameKind.RELEASED)
@@ -31,19 +36,20 @@ _NONE_KINDS = (FrameKind.FREE, FrameKind.NEAR, FrameKind.RELEASED)
 class TextureRig:
     """Sensors and panel tiles of one split (built once per process)."""
 
-    def __init__(self, cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int):
+    def __init__(self, cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int,
+                 tile_dir: str | Path | None = None):
         self.cfg, self.gel = cfg, gel
         self.models = {s: _sensor(gel, int(s), cfg) for s in cfg.sensor_seeds}
         self.clean_refs = {s: m.reference_frame(None) for s, m in self.models.items()}
         self.backgrounds = [b for _, b in load_backgrounds(cfg.backgrounds, gel.shape)]
-        self.tiles = {
-            (cid, k): make_texture(
-                name, np.random.default_rng([seed, split_code, 7777, cid, k]), TILE_MM, gel.pixel_pitch_mm
-            )
-            for cid, name in enumerate(TEXTURE_CLASSES)
-            if name != "none"
-            for k in range(cfg.n_panels)
-        }
+        keys = [(cid, k) for cid, name in enumerate(TEXTURE_CLASSES) if name != "none" for k in range(cfg.n_panels)]
+
+        def build(key: tuple[int, int]) -> np.ndarray:
+            cid, k = key
+            return make_texture(TEXTURE_CLASSES[cid], np.random.default_rng([seed, split_code, 7777, cid, k]),
+                                TILE_MM, gel.pixel_pitch_mm)
+
+        self.tiles = shared_tiles(keys, build, tile_dir)
 
     def patch(self, cid: int, k: int, panel_mm, roll: float) -> np.ndarray:
         return sample_patch(self.tiles[(cid, k)], self.gel.pixel_pitch_mm, panel_mm, roll, self.gel.shape,
@@ -215,11 +221,61 @@ def _drop_markers(model: GelSightModel, fraction: float, rng: np.random.Generato
     model.markers = MarkerGrid(g.reference_px[keep], g.radius_px[keep], g.grid_index[keep], g.grid_shape)
 
 
-def rig_for(cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int) -> TextureRig:
+def rig_for(cfg: TextureGenConfig, gel: GelSightConfig, seed: int, split_code: int,
+            tile_dir: str | Path | None = None) -> TextureRig:
     """The rig of one split, built on first use and kept while that split is generated (its
-    sensors and tiles take seconds to build; a process keeps one rig at a time)."""
+    sensors and tiles take seconds to build; a process keeps one rig at a time). Processes that
+    render one split and are given the same ``tile_dir`` build each tile once between them
+    (:func:`shared_tiles`)."""
     key = (repr(cfg), gel.model_dump_json(), seed, split_code)
     if key not in _RIGS:
         _RIGS.clear()
-        _RIGS[key] = TextureRig(cfg, gel, seed, split_code)
+        _RIGS[key] = TextureRig(cfg, gel, seed, split_code, tile_dir)
     return _RIGS[key]
+
+
+# How long a process waits for a tile another process claimed before it builds the tile itself
+# (that process died, or its folder is not this one's) [s]; a tile takes ~0.3 s.
+TILE_WAIT_S = 60.0
+
+
+def shared_tiles(keys: Sequence, build: Callable[[Any], np.ndarray], folder: str | Path | None,
+                 wait_s: float = TILE_WAIT_S) -> dict:
+    """``{key: build(key)}``, with the building shared among the processes given the same
+    ``folder``: each tile is built by the first process to claim it (a claim file created
+    exclusively) and saved there as ``.npy`` (moved into place when written); a process loads the
+    tiles others claimed, waiting up to ``wait_s`` for each, and builds any that does not come
+    (or every tile, when ``folder`` is None or cannot be written here, e.g. a worker on another
+    machine). The arrays are the ones ``build`` returns, bit for bit: the two data workers no
+    longer both build the train split's 24 tiles (7 s each)."""
+    if folder is None:
+        return {k: build(k) for k in keys}
+    folder = Path(folder)
+    out: dict = {}
+    others = []
+    for key in keys:
+        path = folder / ("tile_" + "_".join(str(v) for v in key) + ".npy")
+        try:
+            os.close(os.open(path.with_suffix(".claim"), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            others.append((key, path))
+            continue
+        except OSError:  # no such folder here, or not writable: this process builds its own
+            out[key] = build(key)
+            continue
+        out[key] = build(key)
+        part = path.with_name(f"{path.stem}.{os.getpid()}.part.npy")
+        try:
+            np.save(part, out[key])
+            os.replace(part, path)
+        except OSError:
+            path.with_suffix(".failed").touch()  # the others build it themselves
+    for key, path in others:
+        deadline = time.monotonic() + wait_s
+        while not path.exists() and not path.with_suffix(".failed").exists() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        try:
+            out[key] = np.load(path) if path.exists() else build(key)
+        except (OSError, ValueError):  # a file cut short: build it here
+            out[key] = build(key)
+    return {k: out[k] for k in keys}
