@@ -106,11 +106,11 @@ def _check_workers(workers) -> None:
 
 def _split_jobs(per_class: int, seed: int, code: int, cfg: TextureGenConfig, gel: GelSightConfig,
                 step: int) -> list:
-    """The chunks of one split: ``_chunk``'s arguments, ``step`` frames each (classes in order,
-    then the indenter presses)."""
+    """The chunks of one split: ``_chunk``'s arguments but its tile folder (``_run_jobs`` adds
+    it), ``step`` frames each (classes in order, then the indenter presses)."""
     items = [(c, i) for c in range(len(TEXTURE_CLASSES)) for i in range(per_class)]
     items += [(CONTACT_LABEL, i) for i in range(n_indenters(cfg, per_class))]
-    return [(cfg, gel, int(seed), code, items[lo:lo + step], None) for lo in range(0, len(items), step)]
+    return [(cfg, gel, int(seed), code, items[lo:lo + step]) for lo in range(0, len(items), step)]
 
 
 def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list]:
@@ -130,7 +130,7 @@ def _run_jobs(groups: list[list], progress, workers: int, executor) -> list[list
             if w > 1 and len(jobs) > 1:
                 share = os.path.join(tmp, str(g))
                 os.mkdir(share)
-            flat += [(g, (*job[:-1], share)) for job in jobs]
+            flat += [(g, (*job, share)) for job in jobs]
         try:
             for o in ex.map(_chunk, [job for _, job in flat], ordered=True):
                 rows[flat[o.index][0]].extend(o.value)
