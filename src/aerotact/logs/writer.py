@@ -24,6 +24,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
+from json.encoder import encode_basestring_ascii
 from pathlib import Path
 from typing import Any, Union
 
@@ -74,7 +75,7 @@ class StaticFrames:
 
 def _quat_xyzw(R_or_q: Any) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation given as a (3, 3) matrix or a (w, x, y, z) quaternion."""
-    a = np.asarray(R_or_q, dtype=float)
+    a = R_or_q if type(R_or_q) is np.ndarray and R_or_q.dtype == np.float64 else np.asarray(R_or_q, dtype=float)
     if a.shape == (4,):
         n = float(np.linalg.norm(a))
         if not (n > 0 and math.isfinite(n)):
@@ -97,6 +98,24 @@ def _num(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _json_num(v: float | None) -> str:
+    """``json.dumps`` of a finite float or None (``float.__repr__``, as the json module writes
+    floats; "null" for None)."""
+    return "null" if v is None else float.__repr__(v)
+
+
+def _json_float(v: float) -> str:
+    """``json.dumps`` of a float (NaN and the infinities as its encoder writes them)."""
+    if math.isfinite(v):
+        return float.__repr__(v)
+    return "NaN" if v != v else ("Infinity" if v > 0 else "-Infinity")
+
+
+def _json_str(v: Any) -> str:
+    """``json.dumps`` of a string (ASCII, escaped as its encoder escapes), or of any other value."""
+    return encode_basestring_ascii(v) if type(v) is str else json.dumps(v)
+
+
 def _split_force(name: str, value: ForceValue) -> tuple[np.ndarray | None, float | None]:
     """Force vector (3,) and/or push scalar of one ``forces`` keyword."""
     if isinstance(value, tuple) and len(value) == 2:
@@ -105,7 +124,7 @@ def _split_force(name: str, value: ForceValue) -> tuple[np.ndarray | None, float
         if v is not None and v.shape != (3,):
             raise ValueError(f"{name}: force vector must have shape (3,), got {v.shape}")
         return v, (None if push is None else float(push))
-    if np.ndim(value) == 0:
+    if isinstance(value, float | int) or np.ndim(value) == 0:
         return None, float(value)
     v = np.asarray(value, dtype=float)
     if v.shape != (3,):
@@ -356,11 +375,13 @@ class FlightLog:
     def _pose(self, ts, p, R):
         """(PoseInFrame, Vector3, Quaternion) of a world-frame pose."""
         m = self._m
-        p = np.asarray(p, dtype=float)
+        if type(p) is not np.ndarray or p.dtype != np.float64:
+            p = np.asarray(p, dtype=float)
         if p.shape != (3,):
             raise ValueError(f"position must have shape (3,) [m, world], got {p.shape}")
         x, y, z, w = (0.0, 0.0, 0.0, 1.0) if R is None else _quat_xyzw(R)
-        pos = m.Vector3(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+        p0, p1, p2 = p.tolist()
+        pos = m.Vector3(x=p0, y=p1, z=p2)
         q = m.Quaternion(x=x, y=y, z=z, w=w)
         return m.PoseInFrame(timestamp=ts, frame_id=tp.FRAME_WORLD, pose=m.Pose(position=pos, orientation=q)), pos, q
 
@@ -405,14 +426,23 @@ class FlightLog:
         """One force sample on ``/force/<source>`` (see ``forces``)."""
         if source not in self._ch_force:
             raise ValueError(f"unknown force source {source!r}; allowed: {', '.join(self._ch_force)}")
-        ns = self._ns(t)
-        x = y = z = None
+        v = None
         if F_E is not None:
             v = np.asarray(F_E, dtype=float)
             if v.shape != (3,):
                 raise ValueError(f"{source}: F_E must have shape (3,) [N, frame E], got {v.shape}")
-            x, y, z = _num(v[0]), _num(v[1]), _num(v[2])
-        self._ch_force[source].log({"t": ns * 1e-9, "x": x, "y": y, "z": z, "push": _num(push)}, log_time=ns)
+        self._force(self._ns(t), source, v, push)
+
+    def _force(self, ns: int, source: str, v: np.ndarray | None, push: float | None) -> None:
+        """:meth:`force` at log time ``ns``, of a known ``source``, ``v`` a (3,) float array or None."""
+        x = y = z = None
+        if v is not None:
+            x, y, z = (_num(c) for c in v.tolist())
+        # the bytes json.dumps writes for {"t", "x", "y", "z", "push"}, without its encoder's
+        # cost (five messages a record tick)
+        body = (f'{{"t": {float.__repr__(ns * 1e-9)}, "x": {_json_num(x)}, "y": {_json_num(y)}, '
+                f'"z": {_json_num(z)}, "push": {_json_num(_num(push))}}}')
+        self._ch_force[source].log(body.encode(), log_time=ns)
         self._count(tp.FORCE_TOPICS[source])
 
     def forces(self, t: float, *, ft: ForceValue | None = None, tactile: ForceValue | None = None,
@@ -427,10 +457,13 @@ class FlightLog:
         controller acted on). Fields: ``t`` [s], ``x, y, z`` [N] and ``push`` [N].
         """
         pushes = {} if self._progress is not None and self._progress.in_force else None
+        ns = None
         for name, value in (("ft", ft), ("tactile", tactile), ("fused", fused), ("truth", truth), ("used", used)):
             if value is not None:
                 vec, push = _split_force(name, value)
-                self.force(t, name, vec, push)
+                if ns is None:
+                    ns = self._ns(t)  # once: the same instant for every source
+                self._force(ns, name, vec, push)
                 if pushes is not None:
                     pushes[name] = push
         if pushes is not None:
@@ -459,8 +492,11 @@ class FlightLog:
             pid = int(phase) if phase_id is None else int(phase_id)
         else:
             name, pid = str(phase), (-1 if phase_id is None else int(phase_id))
-        self._ch_mode.log({"t": ns * 1e-9, "phase": name, "phase_id": pid, "lam": float(lam),
-                           "in_contact": bool(in_contact), "abort_reason": str(abort_reason)}, log_time=ns)
+        # the bytes json.dumps writes for this dict (ASCII, its separators)
+        body = (f'{{"t": {float.__repr__(ns * 1e-9)}, "phase": {_json_str(name)}, "phase_id": {int.__repr__(pid)}, '
+                f'"lam": {_json_float(float(lam))}, "in_contact": {"true" if in_contact else "false"}, '
+                f'"abort_reason": {_json_str(str(abort_reason))}}}')
+        self._ch_mode.log(body.encode(), log_time=ns)
         self._count(tp.TOPIC_MODE)
         if name != self._phase:
             # the chunk ends at the next record tick, with whatever this one logs after the mode

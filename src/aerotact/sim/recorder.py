@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from aerotact.smallvec import all_finite
 from aerotact.so3 import R_to_rpy, rotation_angle
 
 __all__ = ["Recorder", "MOTION_FIELDS", "CONTACT_FIELDS", "FlightRecorder", "FrameLog"]
@@ -102,7 +103,7 @@ class Recorder:
 
 
 def _push_of(F_E: np.ndarray, push: float):
-    return (F_E, push) if np.all(np.isfinite(F_E)) else None
+    return (F_E, push) if all_finite(F_E) else None
 
 
 class FlightRecorder:
