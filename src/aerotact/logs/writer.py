@@ -12,7 +12,8 @@ sim second and at each phase change, and each flush ends the file in a provision
 ``aerotact.logs.recover_log`` makes it complete (docs/logs.md, "A flight that is killed").
 
 Cost (2-core project machine, under load; docs/logs.md): one 100 Hz record cycle of
-``vehicle`` + ``forces`` (5 sources) + ``mode`` takes about 60 us of CPU, a flush (once per
+``vehicle`` + ``forces`` (5 sources) + ``mode`` takes about 50 us of CPU (120-200 us inside a
+push flight, whose other work evicts the logger from the caches), a flush (once per
 sim second) 0.2 ms, ``texture`` 14 us, a 240 x 320 JPEG ``tactile_image`` 0.18 ms.
 """
 
