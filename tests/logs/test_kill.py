@@ -91,8 +91,18 @@ def test_a_killed_flight_leaves_its_config_progress_and_log(tmp_path):
     there from the start, and the log reads directly to what progress.json says."""
     out = tmp_path / "run"
     cli = "import sys; from aerotact.cli import main; sys.argv[0] = 'aerotact'; main()"
-    run_and_kill(["-c", cli, "fly", "hover", "--duration", "120", "--seed", "2", "--out", str(out)], 2.0,
-                 started=lambda _: (out / "progress.json").exists())
+
+    def flown_a_second(_) -> bool:
+        # the account is replaced whole (os.replace), so a read sees one version or the other;
+        # waiting for its first sim second, not a fixed wall time, keeps a cold start (numba
+        # compiling on a fresh clone) from being killed before it flew a second
+        try:
+            return json.loads((out / "progress.json").read_text())["t_sim_s"] > 1.0
+        except (FileNotFoundError, KeyError):
+            return False
+
+    run_and_kill(["-c", cli, "fly", "hover", "--duration", "120", "--seed", "2", "--out", str(out)], 0.5,
+                 started=flown_a_second)
     assert load_config(out / "config.yaml").sim.seed == 2  # written as the flight began
     assert not (out / "metrics.json").exists()  # the flight did not end
     prog = json.loads((out / "progress.json").read_text())
