@@ -49,9 +49,9 @@ def main() -> None:
     from aerotact.onboard.tactile import TactilePipeline
     from aerotact.sim import fly
     from aerotact.sim.realism import EXPERIMENT_LAYER
+    from aerotact.sim.plant import SimPlant
     from aerotact.sim.scenarios import get_scenario
     from aerotact.sim.scheduler import _start
-    from aerotact.sim.plant import SimPlant
     from aerotact.types import TactileFrame
 
     fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[floor] {m}\n"))
@@ -63,16 +63,23 @@ def main() -> None:
         commands: list = []
         step = OnboardStack.step
 
-        def keep(self, t):
-            cmd = step(self, t)
-            commands.append(cmd)
-            return cmd
+        def fly_keeping_commands():
+            """A flight, with every command of its stack in ``commands`` (replaced)."""
+            commands.clear()
 
-        OnboardStack.step = keep
-        try:
-            flight = fly("push", cfg, estimator=est)
-        finally:
-            OnboardStack.step = step
+            def keep(self, t):
+                cmd = step(self, t)
+                commands.append(cmd)
+                return cmd
+
+            OnboardStack.step = keep
+            try:
+                return fly("push", cfg, estimator=est)
+            finally:
+                OnboardStack.step = step
+
+        flight = fly_keeping_commands()
+        n_commands = len(commands)
         sim_s = float(flight.data["t"][-1])
 
         sc = get_scenario("push")
@@ -90,6 +97,7 @@ def main() -> None:
             rdiv = clock.divisor(cfg.sim.record_hz, "recorder")
             dt = clock.dt
             last = (len(commands) - 1) * cdiv
+            p_ref = start.state.p  # the crash check's reference: any position reads the same cost
             ps = []
             t0 = time.perf_counter()
             for k in range(last + 1):
@@ -101,7 +109,7 @@ def main() -> None:
                 if k % cdiv == 0:
                     cmd = commands[k // cdiv]
                     plant.apply(cmd)
-                    plant.crash(plant.world.vehicle_state().p, cfg.sim.crash_pos_err_m, cfg.sim.crash_tilt_deg)
+                    plant.crash(p_ref, cfg.sim.crash_pos_err_m, cfg.sim.crash_tilt_deg)
                 if k % rdiv == 0:
                     ps.append(plant.truth().state.p)
                 if k == last:
@@ -119,14 +127,8 @@ def main() -> None:
                     raise SystemExit(f"the {kind} replay left the flight's path: its recorded positions differ")
                 runs[kind].append(wall)
             if r + 1 < a.rounds:
-                commands_before = len(commands)
-                commands.clear()
-                OnboardStack.step = keep
-                try:
-                    again = fly("push", cfg, estimator=est)
-                finally:
-                    OnboardStack.step = step
-                if len(commands) != commands_before or not np.array_equal(again.data["p"], flight.data["p"]):
+                again = fly_keeping_commands()
+                if len(commands) != n_commands or not np.array_equal(again.data["p"], flight.data["p"]):
                     raise SystemExit("a second flight of the same config differs from the first")
                 runs["flight"].append(again.wall_s)
     finally:
