@@ -247,7 +247,7 @@ def shared_tiles(keys: Sequence, build: Callable[[Any], np.ndarray], folder: str
     tiles others claimed, waiting up to ``wait_s`` for each, and builds any that does not come
     (or every tile, when ``folder`` is None or cannot be written here, e.g. a worker on another
     machine). The arrays are the ones ``build`` returns, bit for bit: the two data workers no
-    longer both build the train split's 24 tiles (7 s each)."""
+    longer both build the train split's 24 tiles (~7 s of each one's time)."""
     if folder is None:
         return {k: build(k) for k in keys}
     folder = Path(folder)
