@@ -270,6 +270,7 @@ def test_one_call_predict_update_equals_the_two_steps_bit_for_bit():
         if not one_call:
             import aerotact.estimation.fusion as fusion_mod
 
+            f.compiled = False  # the history's kernels too
             saved, fusion_mod._predict_joseph_c = fusion_mod._predict_joseph_c, None
         try:
             f.start_contact(0.0, 0.1)
@@ -286,3 +287,46 @@ def test_one_call_predict_update_equals_the_two_steps_bit_for_bit():
         runs.append((f.kf.x.copy(), f.kf.P.copy(), f.t, f.late_tactile))
     (x1, P1, t1, l1), (x2, P2, t2, l2) = runs
     assert x1.tobytes() == x2.tobytes() and P1.tobytes() == P2.tobytes() and t1 == t2 and l1 == l2 > 0
+
+
+@pytest.mark.parametrize("bias_states", ["both", "none"])
+def test_the_compiled_history_equals_the_python_path_bit_for_bit(bias_states):
+    """The F/T update and a late frame's re-application by one compiled call each against the
+    Python path, after every call: frames one and two frames late, frames out of contact,
+    F/T gaps (one longer than the history), repeated times, a frame older than the whole
+    history, a new contact, and more history than the arrays first hold (they grow)."""
+    rng = np.random.default_rng(21)
+    cfg = _cfg(bias_states=bias_states, history_s=0.5)
+    filters = [ContactForceFilter(cfg), ContactForceFilter(cfg)]
+    filters[1].compiled = False
+    assert filters[0].compiled
+    k_tac = 0
+    for k in range(1, 700):
+        t = k / 300
+        z = None if 200 <= k < 230 or 500 <= k < 680 else rng.normal(size=3) - [0, 0, 5]
+        calls = [("ft", t, z)]
+        if k % 7 == 0 and z is not None:
+            calls.append(("ft", t, rng.normal(size=3)))  # the same time again
+        if k % 10 == 3 and not 500 <= k < 680:
+            k_tac += 1
+            late = (1 + (k_tac % 2)) / 30 if k != 403 else 0.9  # the last: older than all history
+            calls.append(("tac", t - late, t, rng.normal(0, 0.2, 3) - [0, 0, 5.5], k_tac % 5 != 0))
+        if k == 450:
+            calls.append(("start", t, 0.1))
+        for call in calls:
+            for f in filters:
+                if call[0] == "ft":
+                    f.update_ft(call[1], call[2])
+                elif call[0] == "tac":
+                    f.update_tactile(call[1], call[2], call[3], in_contact=call[4])
+                else:
+                    f.start_contact(call[1], call[2])
+            a, b = filters
+            assert a.kf.x.tobytes() == b.kf.x.tobytes() and a.kf.P.tobytes() == b.kf.P.tobytes(), (k, call[0])
+            assert (a.t, a.late_tactile, a.updates, a.skipped) == (b.t, b.late_tactile, b.updates, b.skipped)
+            ha, hb = a._hist, b._hist
+            assert ha.hi - ha.lo == hb.hi - hb.lo
+            for x, y in zip(ha.arrays(), hb.arrays()):
+                assert x[ha.lo:ha.hi].tobytes() == y[hb.lo:hb.hi].tobytes()
+    a = filters[0]
+    assert a.late_tactile > 40 and len(a._hist.t) > 64 and a.skipped["ft"] == 210

@@ -39,7 +39,6 @@ in the differences, only the frame noise and the true force's own change stay).
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections import deque
 from typing import Literal, get_args
@@ -47,6 +46,7 @@ from typing import Literal, get_args
 import numpy as np
 from pydantic import Field, field_validator
 
+from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.estimation.kalman import KalmanFilter, _predict_joseph_c
 from aerotact.smallvec import all_finite
@@ -179,12 +179,16 @@ class ContactForceFilter:
             self._H_tac[:, self._i_tac] = I
         self._R_ft = config.sigma_ft_n**2 * np.eye(3)
         self._R_tac = np.diag(np.square(config.sigma_tac_n))
+        # The measurement matrices by index (the history keeps the index): F/T, tactile in
+        # contact, tactile out of contact.
+        self._Hs = np.stack([self._H_ft, self._H_tac, self._H_tac_free])
         self.contacts = 0
         self._jit_last: np.ndarray | None = None
         self._jit_d2: deque[np.ndarray] = deque(maxlen=config.jitter_frames)
-        # Recent measurement updates (F/T and tactile), in the order of their times:
-        # (t, z, H, R, x after, P after, filter time after).
-        self._log: list[tuple] = []
+        self._hist = _History(n)
+        # the F/T update and a tactile frame's re-application by one compiled call each where
+        # numba loads (the same arithmetic as the Python path, bit for bit); False: Python
+        self.compiled = _ft_update_c is not None
         self.skipped = {"ft": 0, "tactile": 0}
         self.updates = {"ft": 0, "tactile": 0}
         self.late_tactile = 0
@@ -210,32 +214,39 @@ class ContactForceFilter:
             self.skipped["ft"] += 1
             self._predict_to(t)
             return
-        self._apply_ft(t, np.asarray(force_E, dtype=float))
+        z = np.asarray(force_E, dtype=float)
+        kf, h = self.kf, self._hist
+        if self.compiled and kf.compiled:
+            h.make_room()
+            # the prediction, the update, the history's new entry and its trim in one call
+            x, P, t_f, h.lo, h.hi, ok = _ft_update_c(kf.x, kf.P, self.t, self._Q_rate, self._H_ft, self._R_ft, z, t,
+                                                     t - self.config.history_s, *h.arrays(), h.lo, h.hi)
+            if ok:
+                kf.x, kf.P, self.t = x, P, t_f
+                self.updates["ft"] += 1
+                return
+        self._apply(t, z, 0, self._R_ft)
         self.updates["ft"] += 1
         self._trim(t)
 
-    def _apply_ft(self, t: float, z: np.ndarray) -> None:
-        self._apply(t, z, self._H_ft, self._R_ft)
-
-    def _apply(self, t: float, z: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
-        """Predict to ``t``, fuse ``z = H x + v, v ~ N(0, R)``, and log it with the state after
-        it (for re-application when an older tactile frame arrives)."""
-        kf = self.kf
-        if kf.compiled and _predict_joseph_c is not None and z.shape == (3,) and R.shape == (3, 3):
-            # The prediction and the update in one compiled call (the same arithmetic; ~18,600
-            # a push flight): its x and P are fresh arrays that nothing writes into in place
-            # but start_contact, which drops the log, so the log keeps them without copies.
+    def _apply(self, t: float, z: np.ndarray, h: int, R: np.ndarray) -> None:
+        """Predict to ``t``, fuse ``z = H x + v, v ~ N(0, R)`` with ``H = self._Hs[h]``, and
+        keep it in the history with the state after it (for re-application when an older
+        tactile frame arrives)."""
+        kf, H = self.kf, self._Hs[h]
+        if kf.compiled and _predict_joseph_c is not None:
+            # The prediction and the update in one compiled call (the same arithmetic)
             dt = t - self.t
             x, P, ok = _predict_joseph_c(kf.x, kf.P, self._Q_rate, dt, z, H, R)
             if ok:
                 kf.x, kf.P = x, P
                 if not (dt <= 0):
                     self.t = t
-                self._log.append((t, z, H, R, x, P, self.t))
+                self._hist.append(t, z, h, R, x, P, self.t)
                 return
         self._predict_to(t)
         kf.update(z, H, R)
-        self._log.append((t, z, H, R, kf.x.copy(), kf.P.copy(), self.t))
+        self._hist.append(t, z, h, R, kf.x, kf.P, self.t)
 
     def update_tactile(self, t_capture: float, t_now: float, force_E: np.ndarray | None,
                        std_E: np.ndarray | None = None, in_contact: bool = True) -> None:
@@ -256,16 +267,28 @@ class ContactForceFilter:
             R = np.diag(np.maximum(np.asarray(std_E, dtype=float), c.sigma_tac_floor_n) ** 2)
         elif c.tactile_noise == "jitter" and in_contact:
             R = self._jitter_R(z)
-        H = self._H_tac if in_contact else self._H_tac_free
+        h = 1 if in_contact else 2
+        kf, hist = self.kf, self._hist
+        if self.compiled and kf.compiled:
+            hist.make_room()
+            x, P, t_f, hist.hi, late, ok = _fuse_late_c(kf.x, kf.P, self.t, self._Q_rate, self._Hs, z, h, R, t_capture,
+                                                        t_now, *hist.arrays(), hist.lo, hist.hi)
+            if ok:
+                kf.x, kf.P, self.t = x, P, t_f
+                self.updates["tactile"] += 1
+                self.late_tactile += late
+                return
         # Every measurement fused after the capture time (F/T and tactile alike) is undone,
         # the frame is fused at its capture time, and those measurements are applied again.
-        i = bisect.bisect_right([e[0] for e in self._log], t_capture)
+        lo, hi = hist.lo, hist.hi
+        i = hi
+        while i > lo and hist.t[i - 1] > t_capture:  # bisect_right of the sorted times
+            i -= 1
         replay: list = []
-        if i > 0:
-            replay = [(e[0], e[1], e[2], e[3]) for e in self._log[i:]]
-            *_, x, P, t_state = self._log[i - 1]
-            self.kf.x, self.kf.P, self.t = x.copy(), P.copy(), t_state
-            del self._log[i:]
+        if i > lo:
+            replay = [(float(hist.t[j]), hist.z[j].copy(), int(hist.h[j]), hist.R[j].copy()) for j in range(i, hi)]
+            kf.x, kf.P, self.t = hist.x[i - 1].copy(), hist.P[i - 1].copy(), float(hist.ts[i - 1])
+            hist.hi = i
             if replay:
                 self.late_tactile += 1
             t_fuse = t_capture
@@ -273,10 +296,10 @@ class ContactForceFilter:
             # Older than the whole history (or none kept since ``start_contact``): fuse it
             # now, at the filter's time (approximate).
             t_fuse = max(self.t, t_capture)
-        self._apply(t_fuse, z, H, R)
+        self._apply(t_fuse, z, h, R)
         self.updates["tactile"] += 1
-        for t_m, z_m, H_m, R_m in replay:
-            self._apply(t_m, z_m, H_m, R_m)
+        for t_m, z_m, h_m, R_m in replay:
+            self._apply(t_m, z_m, h_m, R_m)
         self._predict_to(t_now)
 
     def start_contact(self, t: float, ft_bias_std_n: float | np.ndarray | None = None) -> None:
@@ -300,7 +323,7 @@ class ContactForceFilter:
             P[idx, :] = 0.0
             P[:, idx] = 0.0
             P[idx, idx] = np.diag(s**2)
-        self._log.clear()
+        self._hist.lo = self._hist.hi = 0
         self._jit_last = None
         self._jit_d2.clear()
         self.contacts += 1
@@ -318,12 +341,13 @@ class ContactForceFilter:
         return np.diag(np.maximum(var, c.sigma_tac_floor_n**2))
 
     def _trim(self, t: float) -> None:
+        """Drop the history older than ``history_s`` before ``t``; the newest entry stays."""
+        h = self._hist
         keep = t - self.config.history_s
-        k = 0
-        while k < len(self._log) - 1 and self._log[k][0] < keep:
+        k = h.lo
+        while k < h.hi - 1 and h.t[k] < keep:
             k += 1
-        if k:
-            del self._log[:k]
+        h.lo = k
 
     def estimate(self) -> np.ndarray:
         """Contact force estimate in E [N] (the process model is constant: no prediction)."""
@@ -351,3 +375,143 @@ class ContactForceFilter:
     @property
     def force_std(self) -> np.ndarray:
         return np.sqrt(np.diag(self.kf.P)[:3])
+
+
+class _History:
+    """The filter's recent measurement updates, in the order of their times: rows
+    ``[lo, hi)`` of preallocated arrays (one compiled call reads and writes them; a list of
+    tuples cost a Python loop per re-applied measurement).
+
+    Per row: the measurement time ``t``, ``z`` (3,), the index ``h`` of its measurement
+    matrix, its noise ``R`` (3, 3), and the state after it: ``x`` (n,), ``P`` (n, n) and the
+    filter's time ``ts``. The arrays grow (doubling) and move their rows back to the start
+    when full (:meth:`make_room`).
+    """
+
+    def __init__(self, n: int, capacity: int = 64):
+        self.n = n
+        self.lo = self.hi = 0
+        self._alloc(capacity)
+
+    def _alloc(self, cap: int) -> None:
+        n = self.n
+        self.t, self.z, self.h, self.R = np.empty(cap), np.empty((cap, 3)), np.empty(cap, np.int64), np.empty((cap, 3, 3))
+        self.x, self.P, self.ts = np.empty((cap, n)), np.empty((cap, n, n)), np.empty(cap)
+
+    def arrays(self) -> tuple:
+        return self.t, self.z, self.h, self.R, self.x, self.P, self.ts
+
+    def make_room(self) -> None:
+        """At least one free row after ``hi`` (a call adds at most one row)."""
+        cap = len(self.t)
+        if self.hi < cap:
+            return
+        lo, hi = self.lo, self.hi
+        rows = [a[lo:hi].copy() for a in self.arrays()]
+        if hi - lo > cap // 2:
+            self._alloc(2 * cap)
+        for a, r in zip(self.arrays(), rows):
+            a[: hi - lo] = r
+        self.lo, self.hi = 0, hi - lo
+
+    def append(self, t, z, h, R, x, P, ts) -> None:
+        self.make_room()
+        k = self.hi
+        self.t[k], self.z[k], self.h[k], self.R[k], self.x[k], self.P[k], self.ts[k] = t, z, h, R, x, P, ts
+        self.hi = k + 1
+
+
+def _ft_update(x, P, t, Q_rate, H, R, z, t_meas, keep, lt, lz, lh, lR, lx, lP, ls, lo, hi):  # pragma: no cover
+    """:meth:`ContactForceFilter.update_ft`'s compiled step: the prediction to ``t_meas`` and
+    the update (``_predict_joseph``), the new history row at ``hi`` (room for it made by the
+    caller) and the trim of the rows older than ``keep`` (the newest stays). Returns
+    (x, P, filter time, lo, hi, ok); ok False leaves the history as it was."""
+    dt = t_meas - t
+    x2, P2, ok = _predict_joseph_c(x, P, Q_rate, dt, z, H, R)
+    if not ok:
+        return x, P, t, lo, hi, False
+    if not (dt <= 0.0):
+        t = t_meas
+    _put_c(lt, lz, lh, lR, lx, lP, ls, hi, t_meas, z, 0, R, x2, P2, t)
+    hi += 1
+    while lo < hi - 1 and lt[lo] < keep:
+        lo += 1
+    return x2, P2, t, lo, hi, True
+
+
+def _put(lt, lz, lh, lR, lx, lP, ls, k, t, z, h, R, x, P, ts):  # pragma: no cover - compiled
+    """History row ``k`` := (t, z, h, R, x, P, ts)."""
+    lt[k] = t
+    lh[k] = h
+    ls[k] = ts
+    for a in range(3):
+        lz[k, a] = z[a]
+        for b in range(3):
+            lR[k, a, b] = R[a, b]
+    n = x.shape[0]
+    for a in range(n):
+        lx[k, a] = x[a]
+        for b in range(n):
+            lP[k, a, b] = P[a, b]
+
+
+def _fuse_late(x, P, t, Q_rate, Hs, z, h, R, t_capture, t_now, lt, lz, lh, lR, lx, lP, ls, lo, hi):  # pragma: no cover
+    """:meth:`ContactForceFilter.update_tactile`'s re-application in one compiled call: undo the
+    rows after ``t_capture``, fuse the frame there, fuse those rows again, predict to ``t_now``
+    (the Python path's steps in its order). Returns (x, P, filter time, hi, late, ok): ``late``
+    1 where rows were re-applied; ok False (an update that did not come out finite) leaves
+    everything as it was, for the Python path."""
+    i = hi
+    while i > lo and lt[i - 1] > t_capture:  # bisect_right of the sorted times
+        i -= 1
+    k = hi - i if i > lo else 0
+    # the rows to re-apply, before their places are written
+    rt, rz, rh, rR = lt[i:i + k].copy(), lz[i:i + k].copy(), lh[i:i + k].copy(), lR[i:i + k].copy()
+    if i > lo:
+        xs, Ps, ts = lx[i - 1].copy(), lP[i - 1].copy(), ls[i - 1]
+        t_fuse = t_capture
+        at = i
+    else:
+        xs, Ps, ts = x, P, t
+        t_fuse = t_capture if t_capture > t else t  # max(t, t_capture)
+        at = hi
+    n = x.shape[0]
+    out_x = np.empty((k + 1, n))
+    out_P = np.empty((k + 1, n, n))
+    out_t = np.empty(k + 1)
+    for j in range(k + 1):
+        if j == 0:
+            tm, zm, hm, Rm = t_fuse, z, h, R
+        else:
+            tm, zm, hm, Rm = rt[j - 1], rz[j - 1], rh[j - 1], rR[j - 1]
+        dt = tm - ts
+        x2, P2, ok = _predict_joseph_c(xs, Ps, Q_rate, dt, zm, Hs[hm], Rm)
+        if not ok:
+            return x, P, t, hi, 0, False
+        xs, Ps = x2, P2
+        if not (dt <= 0.0):
+            ts = tm
+        out_x[j] = x2
+        out_P[j] = P2
+        out_t[j] = ts
+    for j in range(k + 1):
+        if j == 0:
+            _put_c(lt, lz, lh, lR, lx, lP, ls, at, t_fuse, z, h, R, out_x[0], out_P[0], out_t[0])
+        else:
+            _put_c(lt, lz, lh, lR, lx, lP, ls, at + j, rt[j - 1], rz[j - 1], rh[j - 1], rR[j - 1], out_x[j], out_P[j],
+                 out_t[j])
+    # _predict_to(t_now): P + Q_rate dt, elementwise as NumPy's
+    dt = t_now - ts
+    if not (dt <= 0.0):
+        Pp = np.empty((n, n))
+        for a in range(n):
+            for b in range(n):
+                Pp[a, b] = Ps[a, b] + Q_rate[a, b] * dt
+        Ps = Pp
+        ts = t_now
+    return xs, Ps, ts, at + k + 1, 1 if k > 0 else 0, True
+
+
+_put_c = jit.njit(_put) if _predict_joseph_c is not None else None
+_ft_update_c = jit.njit(_ft_update) if _put_c is not None else None
+_fuse_late_c = jit.njit(_fuse_late) if _put_c is not None else None
