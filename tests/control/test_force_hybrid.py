@@ -82,3 +82,57 @@ def test_bad_force_reference_rejected():
         ForceControlConfig(F_ref_n=0.0)
     with pytest.raises(ValueError, match="F_ref_n"):
         ForceControlConfig(F_ref_n=-1.0)
+
+
+def _hybrid(vm, compiled: bool) -> HybridController:
+    body = RigidBodyModel(vm.mass_kg, vm.inertia_kgm2)
+    ctl = HybridController(body, GeometricController(body, MotionControlConfig(), 1 / 300),
+                           ForceLaw(ForceControlConfig(u_max_n=8.0, int_limit_n=0.5)), Allocator(vm), R_B_E,
+                           np.array([np.cos(0.3), np.sin(0.3), 0.0]), 1 / 300)
+    ctl.compiled = compiled and ctl.compiled
+    return ctl
+
+
+def test_the_compiled_tick_equals_the_blocks_calls_bit_for_bit():
+    """The tick by one compiled call against the blocks' own calls, every tick: motion control,
+    force control (with engage and release, the law clipped and its integral bounded), the
+    allocation exact, scaled and least squares, and a wrench that is not finite (the same
+    error)."""
+    vm = VehicleModel.from_config()
+    fast, ref = _hybrid(vm, True), _hybrid(vm, False)
+    if not fast.compiled:
+        pytest.skip("numba is not available")
+    rng = np.random.default_rng(8)
+    modes = set()
+    law_clipped = 0
+    I_seen = set()
+    for k in range(600):
+        scale = 3.0 if k % 50 < 10 else 0.05  # large errors: the allocation saturates
+        R = rpy_to_R(*rng.normal(0, 0.1 * scale, 3))
+        st = VehicleState(k / 300, rng.normal(0, scale, 3), R, rng.normal(0, scale, 3), rng.normal(0, scale, 3))
+        sp = Setpoint(k / 300, rng.normal(0, 0.1, 3), rng.normal(0, 0.1, 3), rng.normal(0, 0.1, 3),
+                      rpy_to_R(*rng.normal(0, 0.05, 3)), rng.normal(0, 0.1, 3))
+        F = float(rng.normal(3.0 if k // 100 % 2 else 7.0, 3.0))
+        for c in (fast, ref):
+            if k % 100 == 20:
+                c.engage(st)
+            elif k % 100 == 80:
+                c.release()
+        a, b = fast.update(st, sp, F), ref.update(st, sp, F)
+        modes.add(b.mode)
+        law_clipped += fast.law.saturated
+        I_seen.add(fast.law.I)
+        for x, y in ((a.thrusts, b.thrusts), (a.wrench, b.wrench), (fast.tau, ref.tau),
+                     (fast.tau_prime, ref.tau_prime), (fast.motion.int_p, ref.motion.int_p),
+                     (fast.motion.int_R, ref.motion.int_R), (fast.motion.e_p, ref.motion.e_p),
+                     (fast.motion.e_R, ref.motion.e_R), (fast.motion.a_des, ref.motion.a_des)):
+            assert x.tobytes() == y.tobytes(), k
+        assert (a.saturated, a.mode, np.isnan(a.force_scale) or a.force_scale) == \
+            (b.saturated, b.mode, np.isnan(b.force_scale) or b.force_scale), k
+        assert (fast.u, fast.law.I, fast.law.u, fast.law.saturated) == (ref.u, ref.law.I, ref.law.u, ref.law.saturated)
+    assert modes == {"exact", "scaled_force", "scaled_lateral", "least_squares"} and law_clipped > 0
+    assert {-0.5, 0.5} <= I_seen  # the integral at both bounds
+    bad = VehicleState(2.0, np.array([np.nan, 0.0, 0.0]), np.eye(3), np.zeros(3), np.zeros(3))
+    for c in (fast, ref):
+        with pytest.raises(ValueError, match="wrench must be finite"):
+            c.update(bad, sp, 5.0)
