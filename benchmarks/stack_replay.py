@@ -11,7 +11,8 @@ one does not), so the replay measures exactly the stack the flight ran.
 Each round replays twice, in alternating order:
 
 - ``stack``: the calls alone (wall seconds, real-time factor over the flight's sim seconds,
-  microseconds per controller tick);
+  microseconds per controller tick; ``stack_cpu`` the same by the process's CPU time, which a
+  shared host's stolen time does not inflate);
 - ``sections``: the same with a clock around each block of the stack (the state estimate,
   the tactile pipeline, the rest of the contact-force step, the supervisor, the mission, the
   hybrid controller, the telemetry, the command, ``receive``); its shares are those of the
@@ -113,9 +114,11 @@ def main() -> None:
             return True
 
         def run(s: OnboardStack) -> float:
-            """Replay every call into ``s``; wall seconds. Checks each command afterwards."""
+            """Replay every call into ``s``; wall seconds (its CPU seconds appended to
+            ``cpu``). Checks each command afterwards."""
             out = []
             rcv, flt, stp = s.receive, s.fault, s.step
+            c0 = time.process_time()
             t0 = time.perf_counter()
             for c in calls:
                 kind = c[0]
@@ -126,6 +129,7 @@ def main() -> None:
                 else:
                     flt(c[1], c[2], c[3])
             wall = time.perf_counter() - t0
+            cpu.append(time.process_time() - c0)
             s.finish()
             want = [c[2] for c in calls if c[0] == "s"]
             for i, (x, y) in enumerate(zip(out, want)):
@@ -160,12 +164,14 @@ def main() -> None:
                 setattr(owner, path[-1], timed)
             return s, spent
 
-        runs: dict[str, list[float]] = {"stack": [], "sections": []}
+        cpu: list[float] = []
+        runs: dict[str, list[float]] = {"stack": [], "sections": [], "stack_cpu": []}
         shares: list[dict[str, float]] = []
         for r in range(a.rounds):
             for kind in (("stack", "sections") if r % 2 == 0 else ("sections", "stack")):
                 if kind == "stack":
                     runs["stack"].append(run(fresh()))
+                    runs["stack_cpu"].append(cpu[-1])
                 else:
                     s, spent = clocked()
                     wall = run(s)

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import cross
+from aerotact.smallvec import all_finite, floats
 from aerotact.types import BaseWrench, ImuSample
 from aerotact.vehicle.params import R_E_S
 
@@ -62,16 +62,25 @@ class FtCompensator:
     def __init__(self, rod_mass_kg: float, rod_com_B: np.ndarray, R_B_E: np.ndarray):
         self.m = float(rod_mass_kg)
         self.r = np.asarray(rod_com_B, dtype=float)
+        self._r = tuple(self.r.tolist())
         self.R_E_B = np.asarray(R_B_E, dtype=float).T
 
     def contact_force(self, ft: BaseWrench, imu: ImuSample) -> np.ndarray:
-        w = imu.gyro
+        """``F_c`` in E [N] from the F/T reading ``ft`` and the IMU sample taken with it."""
+        return self.contact_force_of(floats(ft.force, 3), imu)
+
+    def contact_force_of(self, force: list[float], imu: ImuSample) -> np.ndarray:
+        """:meth:`contact_force` of the F/T force given as three Python floats [N]."""
         # F_c = m_r (f_imu + Omega x (Omega x r)) - F_ft, in E; the elementwise work in Python
-        # floats (the same operations as the array expressions), the rotation NumPy's
-        c0, c1, c2 = cross(w, cross(w, self.r)).tolist()
-        a0, a1, a2 = np.asarray(imu.accel, dtype=float).tolist()
+        # floats (the operations of so3.cross twice and of the array expressions), the
+        # rotation NumPy's
+        w0, w1, w2 = floats(imu.gyro, 3)
+        r0, r1, r2 = self._r
+        d0, d1, d2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
+        c0, c1, c2 = w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0
+        a0, a1, a2 = floats(imu.accel, 3)
         g0, g1, g2 = (self.R_E_B @ np.array([a0 + c0, a1 + c1, a2 + c2])).tolist()
-        f0, f1, f2 = np.asarray(ft.force, dtype=float).tolist()
+        f0, f1, f2 = force
         m = self.m
         return np.array([m * g0 - f0, m * g1 - f1, m * g2 - f2])
 
@@ -124,8 +133,10 @@ class FtTare:
             self._t_contact = t
             while self._buf and self._buf[-1][0] > t - self.guard_s:
                 self._buf.pop()
-        elif t - self._t_contact > self.guard_s and force_E is not None and np.isfinite(force_E).all():
-            self._buf.append((t, np.array(force_E, dtype=float)))
+        elif t - self._t_contact > self.guard_s and force_E is not None:
+            f = np.array(force_E, dtype=float)
+            if all_finite(f):
+                self._buf.append((t, f))
         # the last window_s of free flight, however long ago (up to guard_s of it is dropped
         # again if a touch follows)
         if self._buf:

@@ -336,7 +336,7 @@ class OnboardStack:
         n = self._ft_n
         if n and imu is not None:
             s0, s1, s2 = self._ft_sum
-            F_ft_raw = self.ft.contact_force(BaseWrench(t, np.array([s0 / n, s1 / n, s2 / n]), _ZERO6[:3]), imu)
+            F_ft_raw = self.ft.contact_force_of([s0 / n, s1 / n, s2 / n], imu)
         else:
             self.missing["ft"] += 1
             F_ft_raw = _NAN3
