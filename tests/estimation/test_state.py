@@ -147,38 +147,3 @@ def test_float_rotation_helpers_equal_their_numpy_scalar_forms():
         assert quat_to_R(list(q)).tobytes() == want.tobytes()
         r = rng.normal(0, 0.5, 3)
         assert expm_so3(r).tobytes() == expm_so3_xyz(*map(float, r)).tobytes() == expm_so3(list(r)).tobytes()
-
-
-def test_one_call_update_equals_predict_then_correct_bit_for_bit():
-    """``update`` (one compiled call) against ``predict`` then ``correct``: fixes captured
-    before the last prediction, after it, older than the whole history (full and not), between
-    the two oldest entries of a full one, fixes without a prediction, predictions without a
-    fix, and a fix before any prediction."""
-    from aerotact.types import MocapSample
-
-    rng = np.random.default_rng(9)
-    x0 = VehicleState(0.0, rng.normal(0, 1, 3), rpy_to_R(0.1, -0.2, 0.3), rng.normal(0, 1, 3), np.zeros(3))
-    a, b = (StateEstimator(EstimatorConfig(), 1 / 300, 2e-4, G, x0) for _ in range(2))
-    if not a.compiled:
-        pytest.skip("numba is not available")
-    lags = (0.004, -0.001, 0.5, 0.0)  # before the last prediction, after it, older than all, at it
-    for k in range(0, 200):
-        t = k / 300
-        imu = None if k == 0 or k % 11 == 0 else ImuSample(t, rng.normal(0, 0.3, 3), rng.normal(0, 1, 3) + [0, 0, G])
-        fix = None
-        if k % 3 != 1:
-            t_cap = t - lags[k % 4]
-            if k % 8 == 2 and len(b._hist) == b._hist.maxlen:  # between the two oldest (the oldest is dropped)
-                t_cap = 0.5 * (b._hist[0][0] + b._hist[1][0])
-            fix = MocapSample(t_cap, t, x0.p + rng.normal(0, 1e-2, 3), rpy_to_R(*rng.normal(0, 0.05, 3)))
-        a.update(imu, fix)
-        if imu is not None:
-            b.predict(imu)
-        if fix is not None:
-            b.correct(fix)
-        for x, y in ((a.p, b.p), (a.v, b.v), (a.R, b.R), (a.P, b.P), (a.omega, b.omega)):
-            assert x.tobytes() == y.tobytes(), k
-        assert (a.t, a.innovation_m, a._n_corr, len(a._hist)) == (b.t, b.innovation_m, b._n_corr, len(b._hist))
-        assert all(ea[0] == eb[0] and ea[1].tobytes() == eb[1].tobytes() and ea[3].tobytes() == eb[3].tobytes()
-                   for ea, eb in zip(a._hist, b._hist))
-    assert len(a._hist) == a._hist.maxlen

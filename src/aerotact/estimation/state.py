@@ -15,7 +15,6 @@ over the latency with the gyro) by a complementary gain. Angular velocity is the
 from __future__ import annotations
 
 import collections
-import itertools
 import math
 
 import numpy as np
@@ -94,7 +93,7 @@ class StateEstimator:
         # the vector and matrix steps of a prediction and a correction by one compiled call each
         # (``_propagate``, ``_correct``) where numba loads; False: Python floats and NumPy
         # products (the reference; the products differ at the rounding level)
-        self.compiled = _update_c is not None
+        self.compiled = _propagate_c is not None
 
     @property
     def P(self) -> np.ndarray:
@@ -160,55 +159,6 @@ class StateEstimator:
         k = self._k_att
         self.R = self.R @ expm_so3_xyz(k * (0.5 * (e21 - e12)), k * (0.5 * (e02 - e20)), k * (0.5 * (e10 - e01)))
         self._renormalise()
-
-    def update(self, imu: ImuSample | None, z: MocapSample | None) -> None:
-        """:meth:`predict` with ``imu`` (None: none this tick), then :meth:`correct` with ``z``
-        (None: no fix), by one compiled call where numba loads (the same steps, bit for bit)."""
-        if not self.compiled or (imu is None and z is None):
-            if imu is not None:
-                self.predict(imu)
-            if z is not None:
-                self.correct(z)
-            return
-        # The buffered state the correction reads (``_state_at``), chosen here among the
-        # entries before this prediction: 1 the prediction's own, 2 the one given, 3 the
-        # present estimate as it is.
-        sel, tk, pk, vk, Rk = 3, 0.0, self.p, self.v, self.R
-        t_imu = math.nan if imu is None else imu.t
-        if z is not None:
-            t = z.t_capture
-            if imu is not None and t_imu <= t + 1e-9:
-                sel = 1
-            else:
-                hist = self._hist
-                # (a full history drops its oldest entry for the prediction's)
-                full = imu is not None and len(hist) == hist.maxlen
-                for entry in itertools.islice(reversed(hist), len(hist) - full):
-                    if entry[0] <= t + 1e-9:
-                        sel, (tk, pk, vk, Rk) = 2, entry
-                        break
-                else:
-                    # none at or before t: the oldest, once this prediction's entry is in
-                    if len(hist) > full:
-                        sel, (tk, pk, vk, Rk) = 2, hist[1 if full else 0]
-                    elif imu is not None:
-                        sel = 1
-        p00, p01, p10, p11 = self._Pf
-        q00, q01, q11 = self._Qf
-        zp, zR = (z.p, z.R) if z is not None else (self.p, self.R)
-        (p1, v1, R1, self.p, self.v, self.R, p00, p01, p10, p11, innovation) = _update_c(
-            self.p, self.v, self.R, imu is not None, self._g if imu is None else imu.accel,
-            self._g if imu is None else imu.gyro, self._g, self.dt, t_imu, z is not None,
-            math.nan if z is None else z.t_capture, zp, zR, sel, tk, pk, vk, Rk, p00, p01, p10, p11, q00, q01, q11,
-            self._r, self._k_att)
-        self._Pf = (p00, p01, p10, p11)
-        if imu is not None:
-            self.omega = imu.gyro
-            self.t = t_imu
-            self._hist.append((t_imu, p1, v1, R1))
-        if z is not None:
-            self.innovation_m = innovation
-            self._renormalise()
 
     def _renormalise(self) -> None:
         self._n_corr += 1
@@ -278,47 +228,7 @@ def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     return p1, v1, _expm_times_c(R, gyro[0] * dt, gyro[1] * dt, gyro[2] * dt)
 
 
-def _update(p, v, R, predict, accel, gyro, g, dt, t_imu, correct, t_cap, zp, zR, sel, tk, pk, vk, Rk, p00, p01, p10, p11,
-            q00, q01, q11, r, k_att):  # pragma: no cover - compiled
-    """:meth:`StateEstimator.update`: :func:`_propagate` and the covariance's prediction, then
-    the correction's buffered state (``sel``: 1 the prediction's, 2 ``(tk, pk, vk, Rk)``, 3 the
-    present estimate), its gain and :func:`_correct`, in the Python path's scalar steps.
-    Returns the predicted (p, v, R) (the history's entry), the corrected (p, v, R), the
-    covariance's four floats and the innovation's norm [m]."""
-    if predict:
-        p, v, R = _propagate_c(p, v, R, accel, gyro, g, dt)
-        a, b, d = p00, p01, p11
-        p00 = a + 2 * dt * b + dt * dt * d + q00
-        p01 = b + dt * d + q01
-        p10 = p01
-        p11 = d + q11
-    p1, v1, R1 = p, v, R
-    innovation = 0.0
-    if correct:
-        p_then = np.empty(3)
-        if sel == 1:
-            s = t_cap - t_imu
-            for i in range(3):
-                p_then[i] = p[i] + v[i] * s
-            R_then = R
-        elif sel == 2:
-            s = t_cap - tk
-            for i in range(3):
-                p_then[i] = pk[i] + vk[i] * s
-            R_then = Rk
-        else:
-            for i in range(3):
-                p_then[i] = p[i]
-            R_then = R
-        S = p00 + r
-        k0, k1 = p00 / S, p10 / S
-        p, v, R, innovation = _correct_c(p, v, R, p_then, R_then, zp, zR, k0, k1, k_att)
-        p00, p01, p10, p11 = p00 - k0 * p00, p01 - k0 * p01, p10 - k1 * p00, p11 - k1 * p01
-    return p1, v1, R1, p, v, R, p00, p01, p10, p11, innovation
-
-
 _expm_so3_xyz_c = jit.njit(expm_so3_xyz)
 _expm_times_c = jit.njit(_expm_times) if _expm_so3_xyz_c is not None else None
 _propagate_c = jit.njit(_propagate) if _expm_times_c is not None else None
 _correct_c = jit.njit(_correct) if _expm_times_c is not None else None
-_update_c = jit.njit(_update) if _correct_c is not None else None

@@ -316,18 +316,16 @@ class OnboardStack:
                 self.missing["autopilot"] += 1
                 return self.estimator.state()
             return self._autopilot.state
-        est = self.estimator
-        predict = None
         if self._stepped:
-            if imu is not None and imu.t > est.t:
-                predict = imu
+            if imu is not None and imu.t > self.estimator.t:
+                self.estimator.predict(imu)
             else:
                 self.missing["imu"] += 1
-        fix = self._mocap
-        self._fix_fused = fix is not None
-        self._mocap = None
-        est.update(predict, fix)  # the prediction, then the fix
-        return est.state()
+        self._fix_fused = self._mocap is not None
+        if self._fix_fused:
+            self.estimator.correct(self._mocap)
+            self._mocap = None
+        return self.estimator.state()
 
     def _contact_force(self, t: float, imu: ImuSample | None) -> tuple[TactileResult, ...]:
         """F/T compensation, the tactile frames that arrived, tare and fusion; sets ``F_ft_E`` and
