@@ -69,7 +69,8 @@ def main() -> None:
     trees = {"before": a.base.resolve(), "after": a.after.resolve()}
     for name, tree in trees.items():
         if not (tree / "aerotact").is_dir():
-            raise SystemExit(f"--{'base' if name == 'before' else 'after'} {str(tree)!r} has no aerotact/ package folder")
+            flag = "--base" if name == "before" else "--after"
+            raise SystemExit(f"{flag} {str(tree)!r} has no aerotact/ package folder")
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     cpu = a.cpu if a.cpu is not None else (allowed[-1] if allowed else None)
     if cpu is not None and allowed and cpu not in allowed:

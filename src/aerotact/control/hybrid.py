@@ -158,8 +158,8 @@ class HybridController:
             Lam = self._Lam_k[1]
         tau, tau_prime, f, mo.e_p, mo.e_R, mo.a_des, u, I, law_sat, exact = _tick_c(
             state.p, state.v, state.R, state.omega, sp.p, sp.v, sp.a, sp.R, sp.omega, mo.int_p, mo.int_R, mo.model.J,
-            mo._k, not self._saturated, force, self._n, self.p_op, Lam, self._k_law, law.I, float(F_meas), self._k_alloc,
-            self.allocator.B_inv)
+            mo._k, not self._saturated, force, self._n, self.p_op, Lam, self._k_law, law.I, float(F_meas),
+            self._k_alloc, self.allocator.B_inv)
         if force:
             law.I, law.u, law.saturated = I, u, law_sat
             self.u = u

@@ -395,7 +395,8 @@ class _History:
 
     def _alloc(self, cap: int) -> None:
         n = self.n
-        self.t, self.z, self.h, self.R = np.empty(cap), np.empty((cap, 3)), np.empty(cap, np.int64), np.empty((cap, 3, 3))
+        self.t, self.z, self.h = np.empty(cap), np.empty((cap, 3)), np.empty(cap, np.int64)
+        self.R = np.empty((cap, 3, 3))
         self.x, self.P, self.ts = np.empty((cap, n)), np.empty((cap, n, n)), np.empty(cap)
 
     def arrays(self) -> tuple:
