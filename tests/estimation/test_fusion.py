@@ -330,3 +330,14 @@ def test_the_compiled_history_equals_the_python_path_bit_for_bit(bias_states):
                 assert x[ha.lo:ha.hi].tobytes() == y[hb.lo:hb.hi].tobytes()
     a = filters[0]
     assert a.late_tactile > 40 and len(a._hist.t) > 64 and a.skipped["ft"] == 210
+
+
+def test_a_measurement_of_another_shape_is_refused_by_name():
+    f = ContactForceFilter(_cfg(tactile_noise="estimator"))
+    with pytest.raises(ValueError, match=r"F/T force measurement of shape \(2,\)"):
+        f.update_ft(0.01, np.zeros(2))
+    with pytest.raises(ValueError, match=r"tactile force measurement of shape \(4,\)"):
+        f.update_tactile(0.0, 0.01, np.zeros(4))
+    with pytest.raises(ValueError, match=r"tactile force std of shape \(2,\)"):
+        f.update_tactile(0.0, 0.01, np.zeros(3), std_E=np.ones(2))
+    assert f.updates == {"ft": 0, "tactile": 0}

@@ -214,7 +214,7 @@ class ContactForceFilter:
             self.skipped["ft"] += 1
             self._predict_to(t)
             return
-        z = np.asarray(force_E, dtype=float)
+        z = _force3(force_E, "F/T force measurement")
         kf, h = self.kf, self._hist
         if self.compiled and kf.compiled:
             h.make_room()
@@ -261,10 +261,10 @@ class ContactForceFilter:
             self._predict_to(t_now)
             return
         c = self.config
-        z = np.asarray(force_E, dtype=float)
+        z = _force3(force_E, "tactile force measurement")
         R = self._R_tac
         if c.tactile_noise == "estimator" and std_E is not None and np.all(np.isfinite(std_E)):
-            R = np.diag(np.maximum(np.asarray(std_E, dtype=float), c.sigma_tac_floor_n) ** 2)
+            R = np.diag(np.maximum(_force3(std_E, "tactile force std"), c.sigma_tac_floor_n) ** 2)
         elif c.tactile_noise == "jitter" and in_contact:
             R = self._jitter_R(z)
         h = 1 if in_contact else 2
@@ -375,6 +375,14 @@ class ContactForceFilter:
     @property
     def force_std(self) -> np.ndarray:
         return np.sqrt(np.diag(self.kf.P)[:3])
+
+
+def _force3(force_E, what: str) -> np.ndarray:
+    """A measured force as a float64 (3,) array; another shape is refused by name."""
+    z = np.asarray(force_E, dtype=float)
+    if z.shape != (3,):
+        raise ValueError(f"{what} of shape {z.shape}: the filter takes 3-vectors [N] in E")
+    return z
 
 
 class _History:
