@@ -161,3 +161,10 @@ def test_the_compiled_tick_equals_the_blocks_calls_bit_for_bit():
     for c in (fast, ref):
         with pytest.raises(ValueError, match="wrench must be finite"):
             c.update(bad, sp, 5.0)
+    # the motion controller's Python path asked for: the tick goes through the blocks again
+    calls = []
+    python_path = fast.motion._update_python
+    fast.motion._update_python = lambda *a, **k: calls.append(1) or python_path(*a, **k)
+    fast.motion.compiled = False
+    fast.update(VehicleState(2.0, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3)), sp, 5.0)
+    assert calls == [1]

@@ -74,10 +74,10 @@ class HybridController:
         self.tau_prime = np.zeros(6)
         self._lam_key: tuple | None = None
         self._Lam: np.ndarray | None = None
-        # the tick as one compiled call (``_tick``) where numba loads and the blocks run their
-        # compiled paths: the same operations as the blocks' calls, NumPy's products by BLAS
-        # as there (bit for bit); False: the blocks' own calls
-        self.compiled = _tick_c is not None and motion.compiled and model.compiled
+        # the tick as one compiled call (``_tick``) where numba loads, while the motion
+        # controller and the model run their compiled paths: the same operations as the blocks'
+        # calls, NumPy's products by BLAS as there (bit for bit); False: the blocks' own calls
+        self.compiled = _tick_c is not None
         law_c = law.config
         self._k_law = np.array([self.dt, law_c.F_ref_n, law_c.K_sp, law_c.K_sd, law_c.K_fp, law_c.K_fi,
                                 law_c.int_limit_n, law_c.u_min_n, law_c.u_max_n])
@@ -123,7 +123,7 @@ class HybridController:
     def update(self, state: VehicleState, sp: Setpoint, F_meas: float = 0.0) -> AllocationResult:
         """One tick: the rotor thrusts for the estimated ``state``, the motion reference ``sp``
         and, in force control, the measured push ``F_meas`` along the wall normal [N]."""
-        if self.compiled:
+        if self.compiled and self.motion.compiled and self.model.compiled:
             return self._update_compiled(state, sp, F_meas)
         tau_p = self.motion.update(state, sp, integrate=not self._saturated)
         tau = tau_p
