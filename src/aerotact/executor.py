@@ -86,10 +86,13 @@ class Outcome:
 
 
 def _single_thread() -> None:
-    """BLAS and torch threads = 1 in this worker process (the workers are the parallelism)."""
+    """BLAS, OpenCV and torch threads = 1 in this worker process (the workers are the
+    parallelism)."""
+    import cv2
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    cv2.setNumThreads(1)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
 

@@ -117,10 +117,13 @@ def fly(
         raise ValueError(f"snapshot_every={snapshot_every} must be >= 0")
     from threadpoolctl import threadpool_limits
 
+    from aerotact.threads import opencv_threads
+
     cfg = config or Config()
     sc = get_scenario(scenario)
     T = check_flight(sc, cfg)  # before anything is built: a flight that would mean nothing is refused
-    with threadpool_limits(1):
+    # the loop is single-threaded: BLAS, OpenMP and OpenCV on the calling thread
+    with threadpool_limits(1), opencv_threads(1):
         p0, R0 = _start(sc, cfg)
         plant = SimPlant(cfg, cfg.sim.seed, p0, R0, airborne=sc.airborne, contact_sensors=sc.contact)
         reference = None if sc.contact else sc.reference(cfg, p0)

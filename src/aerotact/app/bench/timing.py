@@ -152,14 +152,18 @@ def time_side_by_side(
 
 @contextmanager
 def pinned(cpu: int | Collection[int] | None, threads: int = 1) -> Iterator[None]:
-    """Run the block on one CPU (or a set of CPUs) with ``threads`` BLAS/OpenMP/torch threads.
+    """Run the block on one CPU (or a set of CPUs) with ``threads`` BLAS/OpenMP/torch/OpenCV
+    threads.
 
     ``cpu`` pins the calling thread, and the threads it starts (Linux ``sched_setaffinity``; the
     loops under test are single-threaded Python and the thread pools are limited to
-    ``threads``); None leaves the affinity as it is. Restores the affinity and the thread
-    counts on exit.
+    ``threads``: a pool started before, as OpenCV's, is not pinned, so its count must be held
+    too); None leaves the affinity as it is. Restores the affinity and the thread counts on
+    exit.
     """
     from threadpoolctl import threadpool_limits
+
+    from aerotact.threads import opencv_threads
 
     old_aff = None
     if cpu is not None and hasattr(os, "sched_setaffinity"):
@@ -173,7 +177,7 @@ def pinned(cpu: int | Collection[int] | None, threads: int = 1) -> Iterator[None
     try:
         if torch is not None:
             torch.set_num_threads(threads)
-        with threadpool_limits(threads):
+        with threadpool_limits(threads), opencv_threads(threads):
             yield
     finally:
         if torch is not None and old_torch is not None:
