@@ -21,8 +21,9 @@ import argparse
 import copy
 import json
 import statistics
-import sys
 import time
+
+from _push import add_push_args, warm_push
 
 
 def _summary(xs: list[float]) -> dict:
@@ -33,10 +34,8 @@ def _summary(xs: list[float]) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
-    ap.add_argument("--seed", type=int, default=0)
+    add_push_args(ap)
     ap.add_argument("--rounds", type=int, default=2, help="Hot replays of the captures (each timed).")
-    ap.add_argument("--force-model", default=None)
     a = ap.parse_args()
     if a.rounds < 1:
         raise SystemExit(f"--rounds {a.rounds} must be at least 1")
@@ -44,18 +43,11 @@ def main() -> None:
     import numpy as np
 
     import aerotact.sim.plant as plant_mod
-    from aerotact.app.bench import Fixtures
-    from aerotact.config import build_config
     from aerotact.sim import fly
-    from aerotact.sim.realism import EXPERIMENT_LAYER
 
-    fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[frames] {m}\n"))
+    fx, est, cfg = warm_push(a, "frames")
     capture = plant_mod.capture_tactile
     try:
-        est = fx.push_estimator
-        cfg = build_config(*([EXPERIMENT_LAYER] if a.lab else []),
-                           {"onboard": {"force_source": "fused"}, "sim": {"seed": a.seed}})
-        fly("push", cfg, estimator=est)  # warm-up: numba's kernels, caches
         in_flight = {"contact": [], "no_contact": []}
         kept: list = []  # (camera, capture's arguments) of each in-contact capture
 

@@ -27,39 +27,31 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import time
+
+from _push import add_push_args, warm_push
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
-    ap.add_argument("--seed", type=int, default=0)
+    add_push_args(ap)
     ap.add_argument("--rounds", type=int, default=3, help="Flights and replays of each kind (medians).")
-    ap.add_argument("--force-model", default=None)
     a = ap.parse_args()
     if a.rounds < 1:
         raise SystemExit(f"--rounds {a.rounds} must be at least 1")
 
     import numpy as np
 
-    from aerotact.app.bench import Fixtures
-    from aerotact.config import build_config
     from aerotact.onboard.stack import OnboardStack
     from aerotact.onboard.tactile import TactilePipeline
     from aerotact.sim import fly
-    from aerotact.sim.realism import EXPERIMENT_LAYER
     from aerotact.sim.plant import SimPlant
     from aerotact.sim.scenarios import get_scenario
     from aerotact.sim.scheduler import _start
     from aerotact.types import TactileFrame
 
-    fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[floor] {m}\n"))
+    fx, est, cfg = warm_push(a, "floor")
     try:
-        est = fx.push_estimator
-        cfg = build_config(*([EXPERIMENT_LAYER] if a.lab else []),
-                           {"onboard": {"force_source": "fused"}, "sim": {"seed": a.seed}})
-        fly("push", cfg, estimator=est)  # warm-up: numba's kernels, caches
         commands: list = []
         step = OnboardStack.step
 

@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from collections import defaultdict
+
+from _push import add_push_args, warm_push
 
 
 def _timed(cls, name: str, acc: dict, calls: dict, key=None):
@@ -47,26 +48,17 @@ def _timed(cls, name: str, acc: dict, calls: dict, key=None):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--force-model", default=None)
+    add_push_args(ap)
     ap.add_argument("--stack", action="store_true", help="Also clock the blocks inside the stack's step.")
     a = ap.parse_args()
 
-    from aerotact.app.bench import Fixtures
-    from aerotact.config import build_config
     from aerotact.onboard.stack import OnboardStack
     from aerotact.sim import fly
     from aerotact.sim.plant import SimPlant
-    from aerotact.sim.realism import EXPERIMENT_LAYER
     from aerotact.sim.recorder import FlightRecorder
 
-    fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[sections] {m}\n"))
+    fx, est, cfg = warm_push(a, "sections")
     try:
-        est = fx.push_estimator
-        cfg = build_config(*([EXPERIMENT_LAYER] if a.lab else []),
-                           {"onboard": {"force_source": "fused"}, "sim": {"seed": a.seed}})
-        fly("push", cfg, estimator=est)  # warm-up: numba's kernels, caches
         acc: dict = defaultdict(float)
         calls: dict = defaultdict(int)
         originals = [

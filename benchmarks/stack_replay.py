@@ -34,13 +34,13 @@ import statistics
 import sys
 import time
 
+from _push import add_push_args, warm_push
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--lab", action="store_true", help="The lab plant (sim.realism.EXPERIMENT_LAYER).")
-    ap.add_argument("--seed", type=int, default=0)
+    add_push_args(ap)
     ap.add_argument("--rounds", type=int, default=3, help="Replays of each kind (medians).")
-    ap.add_argument("--force-model", default=None)
     ap.add_argument("--profile", type=int, default=0, metavar="N",
                     help="Also print cProfile's top N functions (own time) of one replay on stderr.")
     a = ap.parse_args()
@@ -49,18 +49,11 @@ def main() -> None:
 
     import numpy as np
 
-    from aerotact.app.bench import Fixtures
-    from aerotact.config import build_config
     from aerotact.onboard.stack import OnboardStack
     from aerotact.sim import fly
-    from aerotact.sim.realism import EXPERIMENT_LAYER
 
-    fx = Fixtures(force_model=a.force_model, progress=lambda m: sys.stderr.write(f"[replay] {m}\n"))
+    fx, est, cfg = warm_push(a, "replay")
     try:
-        est = fx.push_estimator
-        cfg = build_config(*([EXPERIMENT_LAYER] if a.lab else []),
-                           {"onboard": {"force_source": "fused"}, "sim": {"seed": a.seed}})
-        fly("push", cfg, estimator=est)  # warm-up: numba's kernels, caches
         calls: list = []  # ("r", msg) | ("f", t, stream, what) | ("s", t, command)
         built: list = []
         init, receive, fault, step = (OnboardStack.__init__, OnboardStack.receive, OnboardStack.fault,
