@@ -84,17 +84,17 @@ class HybridController:
         self._k_alloc = np.array([model.m, model.m * model.g, allocator.f_min, allocator.f_max,
                                   allocator.f_min - allocation._EPS, allocator.f_max + allocation._EPS])
         self._n = np.zeros(3) if self.n_W is None else np.ascontiguousarray(self.n_W)
-        # the selection handed to the compiled tick: writeable, whatever the cached one's flag
-        # (numba compiles read-only arrays as a type of their own, and a deep copy of the stack,
-        # as warm_up makes, turns them writeable: one type for both)
-        self._Lam0 = np.zeros((6, 6))
-        self._Lam_k: tuple | None = None
+        # The selection as the compiled tick takes it: a writeable copy of the cached one (numba
+        # compiles read-only arrays as a type of their own, and a deep copy of the stack, as
+        # warm_up makes, turns them writeable: one type for both); zeros until force control.
+        self._Lam_w = np.zeros((6, 6))
 
     def _selection(self) -> np.ndarray:
         """``selection_matrix(R_B_E, lam)``, kept while both stay the same (read-only)."""
         key = (self.lam, self.R_B_E.tobytes())
         if key != self._lam_key:
             self._Lam = selection_matrix(self.R_B_E, self.lam)
+            self._Lam_w = self._Lam.copy()
             self._Lam.flags.writeable = False
             self._lam_key = key
         return self._Lam
@@ -150,15 +150,11 @@ class HybridController:
         their bounds, go on to :meth:`Allocator.allocate` (its error; its saturated modes)."""
         mo, law = self.motion, self.law
         force = self.lam != 0.0
-        Lam = self._Lam0  # (unread without force control)
         if force:
-            sel = self._selection()
-            if self._Lam_k is None or self._Lam_k[0] is not sel:
-                self._Lam_k = (sel, sel.copy())
-            Lam = self._Lam_k[1]
+            self._selection()  # (unread without force control)
         tau, tau_prime, f, mo.e_p, mo.e_R, mo.a_des, u, I, law_sat, exact = _tick_c(
             state.p, state.v, state.R, state.omega, sp.p, sp.v, sp.a, sp.R, sp.omega, mo.int_p, mo.int_R, mo.model.J,
-            mo._k, not self._saturated, force, self._n, self.p_op, Lam, self._k_law, law.I, float(F_meas),
+            mo._k, not self._saturated, force, self._n, self.p_op, self._Lam_w, self._k_law, law.I, float(F_meas),
             self._k_alloc, self.allocator.B_inv)
         if force:
             law.I, law.u, law.saturated = I, u, law_sat
