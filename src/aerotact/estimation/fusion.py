@@ -39,6 +39,7 @@ in the differences, only the frame noise and the true force's own change stay).
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from typing import Literal, get_args
@@ -281,9 +282,7 @@ class ContactForceFilter:
         # Every measurement fused after the capture time (F/T and tactile alike) is undone,
         # the frame is fused at its capture time, and those measurements are applied again.
         lo, hi = hist.lo, hist.hi
-        i = hi
-        while i > lo and hist.t[i - 1] > t_capture:  # bisect_right of the sorted times
-            i -= 1
+        i = bisect.bisect_right(hist.t, t_capture, lo, hi)
         replay: list = []
         if i > lo:
             replay = [(float(hist.t[j]), hist.z[j].copy(), int(hist.h[j]), hist.R[j].copy()) for j in range(i, hi)]
