@@ -176,6 +176,7 @@ onboard:
       leave: 0.3  # p_contact to end it.
       dwell_s: 0.1  # 0.1 s: 4 frames at 30 Hz.
     threaded: true  # Run the network on a thread of its own, one frame behind (perception.texture.TextureWorker): the same estimates bit for bit, each ready one frame (33 ms) after its frame; a frame's inference (9-18 ms) then no longer stalls the controller tick that receives it.
+    batch: 1  # Frames per network call (perception.texture.TextureWorker): the same estimates bit for bit (onnxruntime's likelihoods of a frame do not depend on its batch), each ready up to batch - 1 frames later (2 batch - 1 threaded); the weights are read once a batch and the convolutions work on larger matrices (int8 at 120 x 160, one core: 3.3 ms a frame alone, 2.8 in fours).
   ft:
     retare: true  # Re-tare on the free flight before each contact, for every force source that uses the F/T (what a practitioner does before touching anything); false: only the tare before take-off, as a sensor left alone drifts.
     window_s: 1.0  # Free flight averaged for the tare [s].

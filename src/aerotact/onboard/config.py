@@ -52,6 +52,11 @@ class TextureConfig(BlockConfig):
         True, description="Run the network on a thread of its own, one frame behind (perception.texture."
         "TextureWorker): the same estimates bit for bit, each ready one frame (33 ms) after its frame; a frame's "
         "inference (9-18 ms) then no longer stalls the controller tick that receives it.")
+    batch: int = Field(
+        1, ge=1, le=64, description="Frames per network call (perception.texture.TextureWorker): the same "
+        "estimates bit for bit (onnxruntime's likelihoods of a frame do not depend on its batch), each ready up to "
+        "batch - 1 frames later (2 batch - 1 threaded); the weights are read once a batch and the convolutions "
+        "work on larger matrices (int8 at 120 x 160, one core: 3.3 ms a frame alone, 2.8 in fours).")
 
 
 class OnboardConfig(BlockConfig):

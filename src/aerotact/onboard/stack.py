@@ -107,8 +107,8 @@ class OnboardStack:
         Tactile force model (with ``plan``).
     texture : TextureRecognizer, optional
         Texture recognition on every frame (with ``plan``; it does not steer the flight). With
-        ``onboard.texture.threaded`` a frame's estimate comes with the next frame's result
-        (``TactileResult.texture``) and the last one from :meth:`finish`.
+        ``onboard.texture.threaded`` or ``onboard.texture.batch`` a frame's estimate comes with a
+        later frame's result (``TactileResult.textures``) and the last ones from :meth:`finish`.
     """
 
     def __init__(self, config: OnboardConfig, vehicle: VehicleModel, start: PlantStart, *,
@@ -139,7 +139,7 @@ class OnboardStack:
                 raise ValueError("a contact mission needs the GelSight's no-contact reference frame (PlantStart)")
             # tactile pipeline: markers -> force, contact, texture
             self.tactile = TactilePipeline(start.tactile_reference, force_estimator, c.tactile, texture,
-                                           threaded=c.texture.threaded)
+                                           threaded=c.texture.threaded, batch=c.texture.batch)
             # F/T compensation + tare: every source that uses the F/T uses it re-tared against the
             # free flight before each contact (the tactile contact event, the same for all sources)
             self.ft = FtCompensator(*vehicle.rod_assembly(), self.R_B_E)
@@ -400,8 +400,9 @@ class OnboardStack:
         return self.mission.phase == Phase.DONE
 
     def finish(self) -> list:
-        """At the end of a flight: the texture estimates still in flight (``TextureEstimate``,
-        the last frame's with ``onboard.texture.threaded``), and the recogniser's thread stopped."""
+        """At the end of a flight: the texture estimates still in flight or kept
+        (``TextureEstimate``, in frame order: with ``onboard.texture.threaded`` or ``batch``), and
+        the recogniser's thread stopped."""
         return self.tactile.finish() if self.tactile is not None else []
 
     def abandon(self) -> None:

@@ -38,12 +38,15 @@ class TactilePipeline:
         ``reference``, the tracker's no-contact frame.
     threaded : bool
         Run the recogniser's network on a thread of its own (``TextureWorker``): a result then
-        carries the estimate of the frame before it (its ``t_s`` says which), and
-        :meth:`finish` returns the last frame's.
+        carries the estimates of frames before it (their ``t_s`` say which), and
+        :meth:`finish` returns the last ones.
+    batch : int
+        Frames per network call (``TextureWorker``): a result carries a batch's estimates, or
+        none, and :meth:`finish` the last frames'.
     """
 
     def __init__(self, reference: np.ndarray, estimator, config: TactileConfig, recognizer=None,
-                 threaded: bool = False):
+                 threaded: bool = False, batch: int = 1):
         n_feat = getattr(estimator, "n_features", None)
         if n_feat is not None and n_feat != 2 * config.n_markers:
             raise ValueError(f"the force model takes {n_feat} features ({n_feat // 2} markers); onboard.tactile."
@@ -56,7 +59,9 @@ class TactilePipeline:
             recognizer.reset()
             if getattr(recognizer, "referenced", False):
                 recognizer.set_reference(reference)
-        self.worker = TextureWorker(recognizer) if recognizer is not None and threaded else None
+        self.worker = None
+        if recognizer is not None and (threaded or batch != 1):
+            self.worker = TextureWorker(recognizer, batch, threaded)
 
     @property
     def in_contact(self) -> bool:
@@ -70,9 +75,9 @@ class TactilePipeline:
     def process(self, frame: TactileFrame) -> tuple[TactileResult, np.ndarray | None]:
         """One frame -> its result and the estimate's per-axis std in S [N] (None when the frame
         is invalid: too few markers tracked)."""
-        # threaded: the previous frame's estimate, and this frame's network started before the
+        # threaded: the previous batch's estimates, and this batch's network started before the
         # tracking, so that it runs beside it too
-        tex = self.worker.submit(frame.image, frame.t_capture) if self.worker is not None else None
+        tex = tuple(self.worker.submit(frame.image, frame.t_capture)) if self.worker is not None else ()
         fld = self.tracker.update(frame.image)
         was = self.detector.in_contact
         self.detector.update(marker_signal_px(fld), frame.t_capture)
@@ -83,14 +88,11 @@ class TactilePipeline:
             F_S = pred.force[0].copy()
             std_S = pred.std[0]
         if self.worker is None and self.recognizer is not None:
-            tex = self.recognizer.update(frame.image, frame.t_capture)
+            tex = (self.recognizer.update(frame.image, frame.t_capture),)
         started = self.detector.in_contact and not was
         return TactileResult(frame, fld, F_S, tex, self.detector.in_contact, started), std_S
 
     def finish(self) -> list:
-        """The texture estimates still in flight (the last frame's, threaded; else none), and the
-        worker thread stopped."""
-        if self.worker is None:
-            return []
-        tex = self.worker.close()
-        return [tex] if tex is not None else []
+        """The texture estimates still in flight or kept (threaded or batched; else none), in
+        frame order, and the worker thread stopped."""
+        return [] if self.worker is None else self.worker.close()

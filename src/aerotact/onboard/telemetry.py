@@ -28,10 +28,11 @@ class TactileResult:
         Tracked markers (reference and current positions, validity).
     force_S : (3,) ndarray
         Force estimate in the sensor frame S [N] (NaN for an invalid frame).
-    texture : TextureEstimate or None
-        The texture recogniser's output (None without a texture model): this frame's, or with
-        ``onboard.texture.threaded`` the frame's before it (its ``t_s``; None on the first
-        frame; the last frame's from ``OnboardStack.finish``).
+    textures : tuple of TextureEstimate
+        The texture recogniser's estimates that came with this frame, in frame order (none
+        without a texture model): this frame's alone; with ``onboard.texture.threaded`` or
+        ``onboard.texture.batch`` > 1 those of a batch of earlier frames, or none (their ``t_s``
+        say which; the last ones from ``OnboardStack.finish``).
     in_contact : bool
         The contact detector's state after this frame.
     contact_started : bool
@@ -41,7 +42,7 @@ class TactileResult:
     frame: TactileFrame
     field: Any
     force_S: np.ndarray
-    texture: Any
+    textures: tuple
     in_contact: bool
     contact_started: bool
 

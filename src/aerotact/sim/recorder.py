@@ -140,8 +140,8 @@ class FlightRecorder:
             self.frames.add(frame, plant.frame_truth(frame.index), r.force_S, r.field)
             if log is not None:
                 log.tactile_image(frame.t_capture, frame.image)
-            if r.texture is not None:
-                self.texture(r.texture)
+            for tex in r.textures:
+                self.texture(tex)
 
     def texture(self, tex) -> None:
         """One texture estimate (``TextureEstimate``), stamped with its frame's time: the

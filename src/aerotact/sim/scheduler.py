@@ -184,7 +184,7 @@ def run_flight(sc: Scenario, cfg: Config, plant: Plant, stack, rec: FlightRecord
     except BaseException:
         stack.abandon()  # the texture recogniser's thread stops; the flight's own error is raised
         raise
-    for tex in stack.finish():  # the last frame's texture estimate (a threaded recogniser)
+    for tex in stack.finish():  # the last frames' texture estimates (a threaded or batched recogniser)
         rec.texture(tex)
     wall = time.perf_counter() - t_wall0
     data = rec.rec.arrays()

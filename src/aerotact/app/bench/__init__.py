@@ -64,6 +64,9 @@ BUDGETS = {
     "push_texture_rtf_one_core": ("flights", "push_texture", "real_time_factor", 5.0, "x real time", "min"),
     "push_texture_int8_rtf_one_core": ("flights", "push_texture_int8", "real_time_factor", 5.0, "x real time",
                                        "min"),
+    # the same, the network on four frames a call (onboard.texture.batch): every frame classified
+    "push_texture_int8_batch4_rtf_one_core": ("flights", "push_texture_int8_batch4", "real_time_factor", 5.0,
+                                              "x real time", "min"),
     "hover_rtf_one_core": ("flights", "hover", "real_time_factor", 20.0, "x real time", "min"),
     # the texture network on its own thread (onboard.texture.threaded) beside the loop: two cores
     "push_texture_rtf_two_cores": ("flights", "push_texture_2c", "real_time_factor", 5.0, "x real time", "min"),

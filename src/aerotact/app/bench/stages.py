@@ -303,7 +303,8 @@ def bench_hover(fx: Fixtures, ctx: BenchContext) -> None:
     ctx.result["flights"]["hover"] = _flight_entry(rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1)
 
 
-def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False, lab: bool = False):
+def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False, lab: bool = False,
+                   batch: int = 1):
     from aerotact.config import build_config
     from aerotact.sim import fly
     from aerotact.sim.realism import EXPERIMENT_LAYER
@@ -313,6 +314,8 @@ def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: b
     tex = {"model": texture_model}
     if "threaded" in TextureConfig.model_fields:  # (a tree before it, in benchmarks/ab.py: synchronous)
         tex["threaded"] = threaded
+    if batch != 1:
+        tex["batch"] = batch
     cfg = build_config(*([EXPERIMENT_LAYER] if lab else []),
                        {"onboard": {"force_source": "fused", "texture": tex}, "sim": {"seed": seed}})
     c0 = time.process_time()
@@ -352,11 +355,13 @@ def _push(fx: Fixtures, ctx: BenchContext, entry: str, lab: bool = False) -> Non
         mission_done=res.mission.get("phase") == "DONE")
 
 
-def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_cores: bool = False) -> None:
+def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_cores: bool = False,
+                  batch: int = 1) -> None:
     """One core (``ctx.cpu``): the recogniser synchronous (``onboard.texture.threaded`` off), the
     flight's whole cost on that core, as the budgets were first measured. ``two_cores``: the
     network on its own thread (the default of the stack), the loop and that thread free to use
-    the two highest CPUs this process may use (every CPU it may use with ``--no-pin``)."""
+    the two highest CPUs this process may use (every CPU it may use with ``--no-pin``).
+    ``batch``: frames per network call (``onboard.texture.batch``)."""
     models = fx.texture_models((120, 160))
     est = fx.push_estimator
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
@@ -371,7 +376,7 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
         for r in range(ctx.flight_repeat):
             ctx.progress(f"flight push with texture CNN ({kind}{', two cores' if two_cores else ''}) "
                          f"{r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]), threaded=two_cores)
+            res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]), threaded=two_cores, batch=batch)
             rtf.append(res.metrics["real_time_factor"])
             sim.append(sim_s)
             wall.append(res.wall_s)
@@ -379,7 +384,7 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
     ctx.result["flights"][entry] = _flight_entry(
         rtf, sim, wall, cpus, cpu=where, threads=1, force_estimator=est.name,
         texture_model=f"{kind}_120x160", texture_threaded=getattr(res.config.onboard.texture, "threaded", False),
-        estimated=False)
+        texture_batch=getattr(res.config.onboard.texture, "batch", 1), estimated=False)
 
 
 def bench_push_texture(fx: Fixtures, ctx: BenchContext) -> None:
@@ -400,8 +405,11 @@ def bench_push_texture_2c(fx: Fixtures, ctx: BenchContext) -> None:
 def bench_push_texture_int8(fx: Fixtures, ctx: BenchContext) -> None:
     """As ``push_texture`` with the int8 model (``texture.quantize_onnx``: onnxruntime's
     pre-processing, then static QDQ; 99.50 % against 99.52 % fp32 on the paper test split,
-    docs/performance.md), the one a vehicle would run."""
+    docs/performance.md), the one a vehicle would run; and ``push_texture_int8_batch4``, its
+    network on four frames a call (``onboard.texture.batch`` 4: the same estimates, each up to 3
+    frames later)."""
     _push_texture(fx, ctx, "onnx_int8", "push_texture_int8")
+    _push_texture(fx, ctx, "onnx_int8", "push_texture_int8_batch4", batch=4)
 
 
 def bench_jit(fx: Fixtures, ctx: BenchContext) -> None:

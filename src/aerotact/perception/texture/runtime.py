@@ -8,8 +8,8 @@ Out: per frame a :class:`TextureEstimate` (likelihoods ``p_k``, temporal belief 
 :func:`load_model` also reads a ``.pt`` file (:class:`~aerotact.perception.texture.model.TextureClassifier`,
 eager PyTorch). :class:`TemporalBelief` accumulates the likelihoods during one contact;
 :class:`TextureRecognizer` wires network, contact detector and belief together;
-:class:`TextureWorker` runs its network on a thread of its own, one frame behind, so that a
-frame's inference overlaps what follows it (the controller's ticks, the simulation).
+:class:`TextureWorker` runs its network on batches of frames and on a thread of its own, so
+that a frame's inference overlaps what follows it (the controller's ticks, the simulation).
 """
 
 from __future__ import annotations
@@ -342,26 +342,44 @@ class TextureRecognizer:
 
 
 class TextureWorker:
-    """A :class:`TextureRecognizer` whose network runs on a thread of its own, one frame behind.
+    """A :class:`TextureRecognizer` whose network runs on batches of frames, on a thread of its own.
 
-    :meth:`submit` starts a frame's likelihoods on the worker thread and returns the estimate of
-    the frame submitted before it, waiting for it if it is not done; :meth:`collect` returns
-    (and waits for) the last one. The estimates are the recogniser's, bit for bit and in frame
-    order (the belief and the contact state are updated on the caller's thread, in the order
-    of the frames; only the network runs elsewhere): what changes is when an estimate is
-    ready, one frame (33 ms at 30 Hz) after its frame, its ``t_s`` the frame's time. Onboard,
-    a 9-18 ms inference then no longer stalls the 300 Hz controller tick that receives the
-    frame; in the simulation it runs beside the physics (onnxruntime releases the GIL).
+    :meth:`submit` keeps a frame; every ``batch`` frames it runs the network on them at once
+    (one onnxruntime call: its weights are read once for the batch, the convolutions work on
+    larger matrices) and returns the estimates that are ready, in frame order; :meth:`close`
+    runs the frames still kept and returns the last estimates. The belief and the contact state
+    are updated on the caller's thread in the order of the frames, so every estimate is the
+    recogniser's frame by frame, bit for bit, wherever the network's likelihoods of a frame do
+    not depend on the frames beside it in the batch (onnxruntime on the CPU, fp32 and int8: so on
+    these machines, ``tests/perception/texture/test_worker.py``; a ``.pt`` network batched agrees
+    at rounding level, as PyTorch picks its convolutions by the batch). What changes is when an
+    estimate is ready:
+
+    - ``threaded`` (default): the batch runs on the worker thread and its estimates come with
+      the submission of the next batch (or :meth:`collect`): a frame's estimate is ``batch`` to
+      ``2 batch - 1`` frames late (one frame, 33 ms at 30 Hz, for ``batch`` 1). Onboard, the
+      9-18 ms network then no longer stalls the 300 Hz controller tick that receives the frame;
+      in the simulation it runs beside the physics (onnxruntime releases the GIL).
+    - not ``threaded``: the batch runs in :meth:`submit`, on the caller's thread; a frame's
+      estimate is 0 to ``batch - 1`` frames late (``batch`` 1: the recogniser itself).
 
     Parameters
     ----------
     recognizer : TextureRecognizer
+    batch : int
+        Frames per network call (>= 1).
+    threaded : bool
     """
 
-    def __init__(self, recognizer: TextureRecognizer):
+    def __init__(self, recognizer: TextureRecognizer, batch: int = 1, threaded: bool = True):
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise ValueError(f"batch={batch!r} must be an integer >= 1 (frames per network call)")
         self.recognizer = recognizer
+        self.batch, self.threaded = int(batch), bool(threaded)
         self._pool: ThreadPoolExecutor | None = None
-        self._inflight: tuple[Future, float | None] | None = None
+        self._inflight: tuple[Future, list] | None = None
+        self._frames: np.ndarray | None = None  # (batch, H, W, 3) uint8, filled up to len(self._times)
+        self._times: list = []
 
     @property
     def classes(self) -> tuple[str, ...]:
@@ -372,58 +390,96 @@ class TextureWorker:
         return self.recognizer.referenced
 
     def set_reference(self, reference: np.ndarray) -> None:
-        """As :meth:`TextureRecognizer.set_reference` (after the frame in flight is collected
-        by the next :meth:`submit` or :meth:`collect`; a frame in flight keeps its reference)."""
-        if self._inflight is not None:
-            raise RuntimeError("set_reference with a frame in flight: collect() it first")
+        """As :meth:`TextureRecognizer.set_reference`, with no frame kept or in flight
+        (``RuntimeError``: :meth:`close` or :meth:`reset` first; a frame keeps its reference)."""
+        if self._inflight is not None or self._times:
+            raise RuntimeError("set_reference with frames kept or in flight: close() or reset() first")
         self.recognizer.set_reference(reference)
 
     def reset(self) -> None:
-        """Drop the frame in flight (its estimate, or its error, is not wanted) and reset the
-        recogniser."""
+        """Drop the frames kept and the batch in flight (their estimates, or their error, are not
+        wanted) and reset the recogniser."""
         inflight, self._inflight = self._inflight, None
+        self._times = []
         if inflight is not None:
             inflight[0].exception()  # waits for the thread to finish it; the outcome is dropped
         self.recognizer.reset()
 
-    def submit(self, frame: np.ndarray, t_s: float | None = None) -> TextureEstimate | None:
-        """Start ``frame`` (H, W, 3) uint8 taken at ``t_s`` [s]; return the previous frame's
-        estimate (None for the first). A frame of another rank, dtype or size than the model's
-        is refused here (``ValueError``, nothing is started); an error of the network itself is
-        raised by the call that collects its frame, naming the frame's time."""
+    def submit(self, frame: np.ndarray, t_s: float | None = None) -> list[TextureEstimate]:
+        """Keep ``frame`` (H, W, 3) uint8 taken at ``t_s`` [s] (a copy: the caller may reuse its
+        buffer); return the estimates ready now, in frame order (often none). A frame of
+        another rank, dtype or size than the model's is refused here (``ValueError``, nothing
+        is kept); an error of the network itself is raised by the call that collects its
+        batch, naming its frames' times."""
         rec = self.recognizer
         f = np.asarray(frame)
         if f.ndim != 3:
             raise ValueError(f"submit takes one frame (H, W, 3) uint8, got shape {f.shape}")
         check_frames(f, getattr(rec.model, "frame_shape", None))
-        prev = self.collect()
+        if self._times and f.shape != self._frames.shape[1:]:
+            raise ValueError(f"frame shape {f.shape} differs from the frames kept, {self._frames.shape[1:]}")
         if rec.referenced and not rec.has_reference:
             rec.set_reference(f)
+        if not self._times:
+            self._frames = np.empty((self.batch, *f.shape), np.uint8)  # a new buffer: the last one may be in flight
+        self._frames[len(self._times)] = f
+        self._times.append(t_s)
+        if len(self._times) < self.batch:
+            return []
+        return self._run_kept()
+
+    def _run_kept(self) -> list[TextureEstimate]:
+        """Run the frames kept (threaded: start them, after collecting the batch in flight)."""
+        frames, times = self._frames[:len(self._times)], self._times
+        self._times = []
+        if not self.threaded:
+            return self._estimates(self._call(frames, times), times)
+        ready = self.collect()
         if self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="texture", initializer=_same_thread_limits,
                                             initargs=_thread_limits())
-        # a copy: the caller may reuse its buffer for the next frame while this one is in flight
-        self._inflight = (self._pool.submit(rec.model.predict_proba, f.copy()), t_s)
-        return prev
+        self._inflight = (self._pool.submit(self._call, frames, times), times)
+        return ready
 
-    def collect(self) -> TextureEstimate | None:
-        """The estimate of the frame in flight (waiting for its network), None if there is none."""
-        if self._inflight is None:
-            return None
-        fut, t_s = self._inflight
-        self._inflight = None
+    def _call(self, frames: np.ndarray, times: list) -> np.ndarray:
+        """The network on (n, H, W, 3) frames -> (n, C) likelihoods, an error naming the frames."""
         try:
-            p = fut.result()[0]
+            p = self.recognizer.model.predict_proba(frames)
         except Exception as exc:
             if hasattr(exc, "add_note"):  # Python >= 3.11
-                exc.add_note(f"(the texture network on the frame of t = {t_s} s, run on the recogniser's thread)")
+                which = f"frame of t = {times[0]} s" if len(times) == 1 else \
+                    f"{len(times)} frames of t = {times[0]} to {times[-1]} s"
+                where = " (on the recogniser's thread)" if self.threaded else ""
+                exc.add_note(f"(the texture network on the {which}){where}")
             raise
-        return self.recognizer.update_probs(p, t_s)
+        if np.shape(p)[0] != len(times):
+            raise RuntimeError(f"the texture network returned {np.shape(p)[0]} likelihood vectors for "
+                               f"{len(times)} frames")
+        return p
 
-    def close(self) -> TextureEstimate | None:
-        """:meth:`collect`, then stop the thread (a later :meth:`submit` starts another)."""
+    def _estimates(self, p: np.ndarray, times: list) -> list[TextureEstimate]:
+        return [self.recognizer.update_probs(q, t) for q, t in zip(p, times)]
+
+    def collect(self) -> list[TextureEstimate]:
+        """The estimates of the batch in flight (waiting for its network), in frame order; none
+        if there is none (frames kept but not yet started stay kept)."""
+        if self._inflight is None:
+            return []
+        fut, times = self._inflight
+        self._inflight = None
+        return self._estimates(fut.result(), times)
+
+    def close(self) -> list[TextureEstimate]:
+        """The batch in flight, then the frames still kept (a partial batch, run on the caller's
+        thread), their estimates in frame order; the thread stopped (a later :meth:`submit`
+        starts another)."""
         try:
-            return self.collect()
+            out = self.collect()
+            if self._times:
+                frames, times = self._frames[:len(self._times)], self._times
+                self._times = []
+                out += self._estimates(self._call(frames, times), times)
+            return out
         finally:
             if self._pool is not None:
                 self._pool.shutdown(wait=True)
