@@ -49,6 +49,25 @@ def test_the_warm_up_leaves_the_stack_and_its_flight_as_they_were():
     assert any(np.isfinite(np.frombuffer(r[1])).all() for r in a)  # the tactile estimate ran
 
 
+def test_the_warm_up_makes_the_texture_networks_input_kernel_ready():
+    """(In this process the kernel may have run before: the count says it is ready, not who made it.)"""
+    import torch
+
+    from aerotact.perception.texture import TextureClassifier, TextureRecognizer, build_resnet18
+
+    torch.manual_seed(0)
+    cfg = build_config({})
+    start = SimPlant(cfg, 0, P0, np.eye(3), airborne=False, contact_sensors=True).start()
+    rec = TextureRecognizer(TextureClassifier(build_resnet18(), input_size=(32, 40)), num_threads=1)
+    stack = build_stack(cfg, start, estimator=_knn(), texture=rec)
+    warm_up(stack, start, seconds=0.1)
+    name = "aerotact.perception.texture.model._lut_channels_first"
+    assert not jit.AVAILABLE or jit.signature_counts()[name] >= 1
+    before = jit.signature_counts()
+    rec.model.preprocess(start.tactile_reference)
+    assert jit.compiled_since(before) == {}
+
+
 def test_signature_counts_follow_the_first_call_of_each_type():
     import aerotact.perception.markers.lk as lk
 

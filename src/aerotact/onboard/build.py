@@ -92,8 +92,9 @@ def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dic
     standing at ``start`` on the ground: the messages of every stream the stack takes
     (IMU at rest, mocap or the autopilot's estimate, F/T samples, ``start``'s tactile reference
     frame at 30 Hz, each a frame late, as a camera's are). The copy shares nothing with
-    ``stack`` (its models are copied; no texture network: that runs in PyTorch, not numba), so
-    the flight is the same as without it.
+    ``stack`` (its models are copied; no texture network: that runs in onnxruntime or PyTorch,
+    not numba; the network's input, compiled, is made from the reference frame once), so the
+    flight is the same as without it.
 
     Returns ``{"module.function": specialisations added}`` of the kernels it made ready.
     """
@@ -127,6 +128,9 @@ def warm_up(stack: OnboardStack, start: PlantStart, seconds: float = 1.0) -> dic
                 dry.receive(TactileFrame(k // frame_every, t - (frame_every - 1) * dt, t, ref))
         dry.step(t)
     _warm_branches(dry, copy.deepcopy(stack.supervisor), start, (n + 1) * dt)
+    rec = None if tac is None else tac.recognizer
+    if ref is not None and hasattr(getattr(rec, "model", None), "preprocess"):
+        rec.model.preprocess(ref)  # its input kernel (a look-up a pixel); nothing kept
     added = jit.compiled_since(before)
     log.info("onboard stack warmed up in %.2f s: %d kernel specialisations made ready", time.perf_counter() - t0,
              sum(added.values()))

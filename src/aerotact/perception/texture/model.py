@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 
 from aerotact.files import atomic_path, header_text, payload_sha256
+from aerotact.jit import njit as _jit
 from aerotact.types import TEXTURE_CLASSES
 
 __all__ = [
@@ -122,8 +123,34 @@ def normalise(small: np.ndarray, mean: Sequence[float], std: Sequence[float]) ->
     """(N, h, w, 3) uint8 -> (N, 3, h, w) float32: ``(x / 255 - mean) / std`` per RGB channel."""
     m = np.asarray(mean, np.float32) * 255.0
     s = np.asarray(std, np.float32) * 255.0
+    if _lut_channels_first_c is not None and small.ndim == 4 and small.dtype == np.uint8 and small.shape[-1] == 3:
+        # the 256 values a channel can take, computed as below: the same bits, one look-up a pixel
+        table = (np.arange(256, dtype=np.float32)[None] - m[:, None]) / s[:, None]
+        return _lut_channels_first_c(small, np.empty((0, 1, 1, 3), np.uint8), table, 0)
     x = (small.astype(np.float32) - m) / s
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
+
+
+def _lut_channels_first(small, ref, table, offset):
+    """``out[k, c, i, j] = table[c, small[k, i, j, c] - ref[k, i, j, c] + offset]``: (N, h, w, 3)
+    uint8 -> (N, 3, h, w) float32, ``ref`` (N, h, w, 3) or (1, h, w, 3) (one for all) or
+    (0, ...) (none) uint8; ``table`` (3, T) float32."""
+    n, h, w, nc = small.shape
+    out = np.empty((n, nc, h, w), np.float32)
+    for k in range(n):
+        kr = k if ref.shape[0] > 1 else 0
+        for c in range(nc):
+            t = table[c]
+            for i in range(h):
+                for j in range(w):
+                    v = np.int32(small[k, i, j, c]) + offset
+                    if ref.shape[0] > 0:
+                        v -= np.int32(ref[kr, i, j, c])
+                    out[k, c, i, j] = t[v]
+    return out
+
+
+_lut_channels_first_c = _jit(_lut_channels_first)  # None where numba does not load: the NumPy passes
 
 
 def check_reference(reference: np.ndarray, frames: np.ndarray) -> np.ndarray:
@@ -156,8 +183,14 @@ def difference_input(small: np.ndarray, ref_small: np.ndarray, std: Sequence[flo
     uint8 -> network input (N, 3, h, w) float32: ``(frame - reference) / (255 std)`` per RGB
     channel (exactly 0 where the frame equals the reference). Training and inference both use it."""
     s = np.asarray(std, np.float32) * 255.0
-    r = ref_small.astype(np.float32)
-    x = (small.astype(np.float32) - (r[None] if r.ndim == 3 else r)) / s
+    r = ref_small[None] if ref_small.ndim == 3 else ref_small
+    if (_lut_channels_first_c is not None and small.ndim == 4 and small.dtype == np.uint8 == r.dtype
+            and small.shape[-1] == 3 and r.shape[1:] == small.shape[1:] and r.shape[0] in (1, small.shape[0])):
+        # the 511 differences a channel can take, divided as below (the subtraction of two
+        # integers is exact in float32): the same bits, one look-up a pixel
+        table = np.arange(-255, 256, dtype=np.float32)[None] / s[:, None]
+        return _lut_channels_first_c(small, r, table, 255)
+    x = (small.astype(np.float32) - r.astype(np.float32)) / s
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
 
 
