@@ -13,6 +13,12 @@ per pair the ratio before / after of both, with the median ratio, its spread (mi
 the count of pairs in which the change was faster::
 
     python benchmarks/ab_paired.py --base /tmp/base/src [--pairs 12] [--lab] [--seed 0]
+        [--texture onnx_int8 [--after-batch 4]]
+
+``--texture KIND`` flies the bench's CNN push instead (``push_texture`` / ``push_texture_int8``:
+the untrained ResNet18 at 120 x 160 that each tree's fixtures export and quantise themselves,
+synchronous, on every frame); ``--after-batch N`` sets ``onboard.texture.batch`` on the after
+side only (a baseline tree may not have it).
 """
 
 from __future__ import annotations
@@ -38,8 +44,11 @@ from aerotact.sim.realism import EXPERIMENT_LAYER
 a = json.loads(sys.argv[1])
 fx = Fixtures(force_model=a["force_model"], progress=lambda m: sys.stderr.write(m + "\\n"))
 est = fx.push_estimator
-cfg = build_config(*([EXPERIMENT_LAYER] if a["lab"] else []),
-                   {"onboard": {"force_source": "fused"}, "sim": {"seed": a["seed"]}})
+ob = {"force_source": "fused"}
+if a["texture"]:
+    ob["texture"] = {"model": str(fx.texture_models((120, 160))[a["texture"]]), "threaded": False,
+                     **({"batch": a["batch"]} if a["batch"] != 1 else {})}
+cfg = build_config(*([EXPERIMENT_LAYER] if a["lab"] else []), {"onboard": ob, "sim": {"seed": a["seed"]}})
 fly("push", cfg, estimator=est)
 print(json.dumps({"ready": True}), flush=True)
 for line in sys.stdin:
@@ -63,9 +72,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--force-model", default=None, help="Passed to both sides (skips fitting the kNN).")
     ap.add_argument("--cpu", type=int, default=None, help="CPU both processes run on (default: the last allowed).")
+    ap.add_argument("--texture", choices=("onnx", "onnx_int8"), default=None,
+                    help="Fly the CNN push with this texture network (both sides, synchronous).")
+    ap.add_argument("--after-batch", type=int, default=1, help="onboard.texture.batch on the after side (--texture).")
     a = ap.parse_args()
     if a.pairs < 1:
         raise SystemExit(f"--pairs {a.pairs} must be at least 1")
+    if a.after_batch < 1 or (a.after_batch != 1 and a.texture is None):
+        raise SystemExit(f"--after-batch {a.after_batch} must be at least 1, and needs --texture")
     trees = {"before": a.base.resolve(), "after": a.after.resolve()}
     for name, tree in trees.items():
         if not (tree / "aerotact").is_dir():
@@ -75,9 +89,10 @@ def main() -> None:
     cpu = a.cpu if a.cpu is not None else (allowed[-1] if allowed else None)
     if cpu is not None and allowed and cpu not in allowed:
         raise SystemExit(f"--cpu {cpu} is not one this process may use ({allowed})")
-    args = json.dumps({"force_model": a.force_model, "lab": a.lab, "seed": a.seed})
     procs = {}
     for name, tree in trees.items():
+        args = json.dumps({"force_model": a.force_model, "lab": a.lab, "seed": a.seed, "texture": a.texture,
+                           "batch": a.after_batch if name == "after" else 1})
         env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
         pre = (lambda c=cpu: os.sched_setaffinity(0, {c})) if cpu is not None else None
         procs[name] = subprocess.Popen([sys.executable, "-c", _WORKER, args], env=env, stdin=subprocess.PIPE,
@@ -107,7 +122,8 @@ def main() -> None:
                 p.stdin.close()
                 p.wait(60)
     out = {"base": str(trees["before"]), "after": str(trees["after"]), "pairs": a.pairs, "cpu": cpu,
-           "plant": "lab" if a.lab else "ideal", "seed": a.seed, "sim_s": runs["after"][0]["sim_s"]}
+           "plant": "lab" if a.lab else "ideal", "seed": a.seed, "texture": a.texture, "after_batch": a.after_batch,
+           "sim_s": runs["after"][0]["sim_s"]}
     for key in ("wall_s", "cpu_s"):
         b = [r[key] for r in runs["before"]]
         f = [r[key] for r in runs["after"]]
