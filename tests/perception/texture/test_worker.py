@@ -148,3 +148,11 @@ def test_batched_network_error_names_its_frames():
     if hasattr(err.value, "add_note"):
         assert "2 frames of t = 0.2 to 0.3 s)" in " ".join(getattr(err.value, "__notes__", []))
     assert w.submit(frame, 0.4) == [] and [e.t_s for e in w.close()] == [0.4]  # a partial batch at the end
+    # threaded: the batch in flight fails at close(); the frame kept behind it is dropped with it
+    w = TextureWorker(TextureRecognizer(_FailingModel()), batch=2)
+    assert w.submit(frame, 0.0) == [] and w.submit(frame, 0.1) == []  # started (call 1)
+    assert [e.t_s for e in w.submit(frame, 0.2) + w.submit(frame, 0.3)] == [0.0, 0.1]  # call 2 fails
+    assert w.submit(frame, 0.4) == []
+    with pytest.raises(RuntimeError, match="out of memory"):
+        w.close()
+    assert w.close() == []

@@ -102,3 +102,15 @@ def test_texture_names_are_the_project_vocabulary():
 
     assert TEXTURE_NAMES == TEXTURE_CLASSES
     assert [texture_class_id(n) for n in TEXTURE_CLASSES] == list(range(len(TEXTURE_CLASSES)))
+
+
+def test_border_index_wraps_and_mirrors_every_index():
+    """The warps' border rule (kernels._border_index, compiled) against Python's modulo and
+    OpenCV's BORDER_REFLECT, over three periods each way."""
+    from aerotact.sensors.gelsight import kernels
+
+    for n in (1, 2, 7, 727):
+        for i in range(-3 * n - 2, 3 * n + 2):
+            assert kernels._border_index(i, n, True) == i % n
+            if -n <= i < 2 * n:
+                assert kernels._border_index(i, n, False) == (-i - 1 if i < 0 else 2 * n - 1 - i if i >= n else i)

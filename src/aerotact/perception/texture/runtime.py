@@ -472,7 +472,8 @@ class TextureWorker:
     def close(self) -> list[TextureEstimate]:
         """The batch in flight, then the frames still kept (a partial batch, run on the caller's
         thread), their estimates in frame order; the thread stopped (a later :meth:`submit`
-        starts another)."""
+        starts another). Where the network fails, the error is raised and the frames still
+        kept are dropped too."""
         try:
             out = self.collect()
             if self._times:
@@ -481,6 +482,7 @@ class TextureWorker:
                 out += self._estimates(self._call(frames, times), times)
             return out
         finally:
+            self._times = []
             if self._pool is not None:
                 self._pool.shutdown(wait=True)
                 self._pool = None
