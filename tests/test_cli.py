@@ -227,13 +227,16 @@ def test_fly_texture_tour_on_a_one_panel_wall(tmp_path, force_data):
                         "onboard:\n  mission:\n    force_time_s: 1.5\n")
     out = tmp_path / "tour"
     d = _json(runner.invoke(app, ["fly", "texture_tour", "--config", str(f), "--force-model", str(force_model),
-                                  "--texture-model", str(tex.with_suffix(".onnx")), "--out", str(out), "--json"]))
+                                  "--texture-model", str(tex.with_suffix(".onnx")), "--texture-batch", "3",
+                                  "--out", str(out), "--json"]))
     assert set(d) == set(TOUR_KEYS) and d["contacts_reached"] == 2 and not d["aborted"]  # 2 passes of 1 panel
     assert len(d["confusion_matrix"]) == len(d["classes"]) == 7
     for name in ("timeseries.npz", "metrics.json", "config.yaml", "flight.mcap", "texture_tour.png",
                  "texture_confusion.png", "tour.json"):
         assert (out / name).is_file(), name
-    assert len(load_config(out / "config.yaml").onboard.mission.contacts_uv_m) == 2
+    saved = load_config(out / "config.yaml")
+    assert len(saved.onboard.mission.contacts_uv_m) == 2 and saved.onboard.texture.batch == 3
+    _fails(["fly", "texture_tour", "--texture-batch", "0"], "onboard.texture.batch (--texture-batch)")
     _fails(["fly", "texture_tour", "--config", str(_yaml(tmp_path, "onboard:\n  mission:\n    contacts_uv_m: "
                                                                    "[[0.0, 0.0]]\n", "own.yaml"))],
            "plans its contacts")

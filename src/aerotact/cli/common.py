@@ -57,6 +57,8 @@ FLAGS: dict[str, tuple[str, type, str]] = {
                          "A worn gel: in contact, tactile frames show the true press plus this [N]."),
     "--force-model": ("onboard.tactile.force_model", Path, "Tactile force model file (`aerotact train force`)."),
     "--texture-model": ("onboard.texture.model", Path, "Texture model, .onnx or .pt (`aerotact train texture`)."),
+    "--texture-batch": ("onboard.texture.batch", int, "Frames per texture network call: the same estimates, each up "
+                        "to batch - 1 frames later (2 batch - 1 threaded); faster on the CPU."),
     "--bias-state": ("onboard.fusion.bias_states", str, "Fused filter's bias states: both (F/T drift and tactile "
                      "offset) | ft | tactile | none (the paper's filter)."),
     "--realism": ("realism.profile", str, "How real the simulated plant is: ideal (the vehicle is its model) | lab "

@@ -108,7 +108,7 @@ def experiment_force_tracking(
     typer.echo(table_markdown(summary))
 
 
-@field_flags("--seed", "--force-model", "--texture-model", "--force-source", "--realism")
+@field_flags("--seed", "--force-model", "--texture-model", "--texture-batch", "--force-source", "--realism")
 def experiment_texture_tour(
     passes: int = typer.Option(2, "--passes", help="Contacts per panel."),
     flags: Optional[dict] = None,

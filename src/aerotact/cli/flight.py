@@ -83,7 +83,8 @@ def scenarios(as_json: bool = JsonOpt) -> None:
 
 
 @field_flags("--duration", "--seed", "--force-source", "--force-ref", "--wall-tilt-deg", "--wind-mps",
-             "--tactile-bias-n", "--force-model", "--texture-model", "--bias-state", "--tactile-noise", "--realism")
+             "--tactile-bias-n", "--force-model", "--texture-model", "--texture-batch", "--bias-state",
+             "--tactile-noise", "--realism")
 def fly(
     scenario: str = typer.Argument(..., help="Scenario name (see `aerotact scenarios`)."),
     out: Optional[Path] = typer.Option(
