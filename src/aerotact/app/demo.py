@@ -64,6 +64,10 @@ class DemoProfile:
         The tour recognises textures with the int8 network (``texture.quantize_onnx``, static
         ranges from 128 validation frames: the onboard choice, 4x faster than fp32 on one core
         at 64 x 80) rather than the fp32 export; both are evaluated on the test frames.
+    tour_texture_batch : int
+        The tour's ``onboard.texture.batch`` unless the user's configuration sets it: the same
+        estimates bit for bit, each a few frames later; the tour 1.1-1.2x faster at 4
+        (docs/performance.md, issue 18).
     texture_input_size : str, optional
         Network input ``"HxW"`` instead of the preset's. The quick demo trains the quick preset at
         48 x 64 (its own 64 x 80 costs 1.4x the training: the demo's 4 minutes; over five seeds
@@ -81,6 +85,7 @@ class DemoProfile:
     push_force_time_s: float = 12.0
     tour_force_time_s: float = 11.0
     tour_int8: bool = True
+    tour_texture_batch: int = 4
     texture_input_size: str | None = None
 
 
@@ -452,7 +457,8 @@ def run_demo(
     force_model = {"onboard": {"tactile": {"force_model": force["model"]}}}
     cfg = build_config({"onboard": {"mission": {"force_time_s": prof.push_force_time_s}}}, *layers, force_model,
                        {"onboard": {"texture": {"model": ""}}})
-    tour_cfg = tour_config({"onboard": {"mission": {"force_time_s": prof.tour_force_time_s}}}, *layers,
+    tour_cfg = tour_config({"onboard": {"mission": {"force_time_s": prof.tour_force_time_s},
+                                        "texture": {"batch": prof.tour_texture_batch}}}, *layers,
                            force_model, {"onboard": {"force_source": "fused",
                                        "texture": {"model": tex["onnx_int8" if prof.tour_int8 else "onnx"]}}},
                            passes=prof.tour_passes)
