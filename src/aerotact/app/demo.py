@@ -66,7 +66,8 @@ class DemoProfile:
         at 64 x 80) rather than the fp32 export; both are evaluated on the test frames.
     tour_texture_batch : int
         The tour's ``onboard.texture.batch`` unless the user's configuration sets it: the same
-        estimates bit for bit, each a few frames later; the tour 1.1-1.2x faster at 4
+        estimates bit for bit, each a few frames later. The tour alone on one core ran 1.1-1.2x
+        faster at 4; in the demo, beside the pushes, the gain was within the noise
         (docs/performance.md, issue 18).
     texture_input_size : str, optional
         Network input ``"HxW"`` instead of the preset's. The quick demo trains the quick preset at
