@@ -147,7 +147,10 @@ def stem_space_to_depth(m, input_size) -> bool:
     int8 weights are the 7 x 7 ones rearranged, with zeros for the 8th row and column.
 
     Each output is the same sum of the same integer products (the added ones are 0), so the
-    result is the same bit for bit; onnxruntime's int8 kernels run the 192-long rows of the
+    result is the same bit for bit where the runtime sums them exactly in 32 bits (VNNI x86,
+    ARM's dot products; onnxruntime's u8s8 kernels on x86 without VNNI add products in pairs
+    in 16 bits with saturation, so there the pairing can matter: ``quantize_onnx``'s check is
+    made on the machine that quantises). onnxruntime's int8 kernels run the 192-long rows of the
     12-channel convolution about 1.8x faster than the 147-long gathers of the 3-channel one
     (0.29 against 0.51 ms a 120 x 160 frame, one AVX-512 core). Returns False, changing
     nothing, where the graph is not of that form.
