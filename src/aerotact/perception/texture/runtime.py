@@ -428,10 +428,15 @@ class TextureWorker:
             return []
         return self._run_kept()
 
-    def _run_kept(self) -> list[TextureEstimate]:
-        """Run the frames kept (threaded: start them, after collecting the batch in flight)."""
+    def _take_kept(self) -> tuple[np.ndarray, list]:
+        """The frames kept (n, H, W, 3) and their times, no longer kept."""
         frames, times = self._frames[:len(self._times)], self._times
         self._times = []
+        return frames, times
+
+    def _run_kept(self) -> list[TextureEstimate]:
+        """Run the frames kept (threaded: start them, after collecting the batch in flight)."""
+        frames, times = self._take_kept()
         if not self.threaded:
             return self._estimates(self._call(frames, times), times)
         ready = self.collect()
@@ -477,8 +482,7 @@ class TextureWorker:
         try:
             out = self.collect()
             if self._times:
-                frames, times = self._frames[:len(self._times)], self._times
-                self._times = []
+                frames, times = self._take_kept()
                 out += self._estimates(self._call(frames, times), times)
             return out
         finally:
