@@ -2,7 +2,10 @@
 # Each target creates .venv when it is missing and (re)installs the package with its dev
 # extras only when pyproject.toml changed since the last install (the stamp file).
 
-PYTHON ?= python3
+# The interpreter a new .venv is built with: python3's version, in its fastest build found here
+# (a statically linked one, as distributions ship, flies 5-8 % faster than a build through
+# libpython.so such as pyenv's default; tools/pick_python.py). `make PYTHON=...` overrides it.
+PYTHON ?= $(or $(shell python3 tools/pick_python.py 2>/dev/null),python3)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

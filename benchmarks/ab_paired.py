@@ -13,12 +13,14 @@ per pair the ratio before / after of both, with the median ratio, its spread (mi
 the count of pairs in which the change was faster::
 
     python benchmarks/ab_paired.py --base /tmp/base/src [--pairs 12] [--lab] [--seed 0]
-        [--texture onnx_int8 [--after-batch 4]]
+        [--texture onnx_int8 [--after-batch 4]] [--base-python OTHER/bin/python]
 
 ``--texture KIND`` flies the bench's CNN push instead (``push_texture`` / ``push_texture_int8``:
 the untrained ResNet18 at 120 x 160 that each tree's fixtures export and quantise themselves,
 synchronous, on every frame); ``--after-batch N`` sets ``onboard.texture.batch`` on the after
-side only (a baseline tree may not have it).
+side only (a baseline tree may not have it). ``--base-python`` runs the before side on another
+interpreter (a venv's ``bin/python`` with the project's packages; the tree still comes from
+``--base``): with ``--base`` this checkout's src it compares interpreters alone.
 """
 
 from __future__ import annotations
@@ -75,6 +77,8 @@ def main() -> None:
     ap.add_argument("--texture", choices=("onnx", "onnx_int8"), default=None,
                     help="Fly the CNN push with this texture network (both sides, synchronous).")
     ap.add_argument("--after-batch", type=int, default=1, help="onboard.texture.batch on the after side (--texture).")
+    ap.add_argument("--base-python", default=sys.executable,
+                    help="Interpreter of the before side (default: this one, which runs the after side).")
     a = ap.parse_args()
     if a.pairs < 1:
         raise SystemExit(f"--pairs {a.pairs} must be at least 1")
@@ -89,13 +93,16 @@ def main() -> None:
     cpu = a.cpu if a.cpu is not None else (allowed[-1] if allowed else None)
     if cpu is not None and allowed and cpu not in allowed:
         raise SystemExit(f"--cpu {cpu} is not one this process may use ({allowed})")
+    pythons = {"before": a.base_python, "after": sys.executable}
+    if not (os.path.isfile(a.base_python) and os.access(a.base_python, os.X_OK)):
+        raise SystemExit(f"--base-python {a.base_python!r} is not an executable file")
     procs = {}
     for name, tree in trees.items():
         args = json.dumps({"force_model": a.force_model, "lab": a.lab, "seed": a.seed, "texture": a.texture,
                            "batch": a.after_batch if name == "after" else 1})
         env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
         pre = (lambda c=cpu: os.sched_setaffinity(0, {c})) if cpu is not None else None
-        procs[name] = subprocess.Popen([sys.executable, "-c", _WORKER, args], env=env, stdin=subprocess.PIPE,
+        procs[name] = subprocess.Popen([pythons[name], "-c", _WORKER, args], env=env, stdin=subprocess.PIPE,
                                        stdout=subprocess.PIPE, text=True, preexec_fn=pre)
     runs: dict[str, list[dict]] = {"before": [], "after": []}
     try:
@@ -121,7 +128,7 @@ def main() -> None:
             if p.poll() is None:
                 p.stdin.close()
                 p.wait(60)
-    out = {"base": str(trees["before"]), "after": str(trees["after"]), "pairs": a.pairs, "cpu": cpu,
+    out = {"base": str(trees["before"]), "after": str(trees["after"]), "pythons": pythons, "pairs": a.pairs, "cpu": cpu,
            "plant": "lab" if a.lab else "ideal", "seed": a.seed, "texture": a.texture, "after_batch": a.after_batch,
            "sim_s": runs["after"][0]["sim_s"]}
     for key in ("wall_s", "cpu_s"):

@@ -1,6 +1,7 @@
 """``aerotact bench``: the JSON schema on a small group, group selection, input errors."""
 
 import json
+import sys
 
 from typer.testing import CliRunner
 
@@ -25,6 +26,9 @@ def test_bench_allocation_json_schema(tmp_path):
     assert {"machine", "stages", "flights", "throughput", "comparisons", "budgets"} <= set(d)
     assert d["groups"] == ["allocation"] and d["repeat"] == 2
     assert {"python", "cpus", "numpy", "git_commit"} <= set(d["machine"])
+    # the interpreter that ran it, and its build's kind (timings compare on the same kind)
+    assert d["machine"]["python_executable"] == sys.executable
+    assert d["machine"]["python_shared_libpython"] in (True, False, None)
     assert set(d["stages"]) == {"allocation_exact", "allocation_saturated"}
     for s in d["stages"].values():
         _check_stage(s)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -89,6 +90,16 @@ def default_cpu() -> int | None:
     return 1 if 1 in cpus else cpus[-1]
 
 
+def shared_libpython() -> bool | None:
+    """Whether this interpreter runs through a shared ``libpython`` library (read from
+    ``/proc/self/maps``; None where that cannot be read)."""
+    try:
+        with open("/proc/self/maps") as f:
+            return any("libpython" in line for line in f)
+    except OSError:
+        return None
+
+
 def machine_info(cpu: int | None) -> dict:
     """What ran the benchmark: :func:`aerotact.metadata.run_metadata` (versions, commit) and
     the processor, CPU model and count, the single-core CPU, affinity and load."""
@@ -97,6 +108,10 @@ def machine_info(cpu: int | None) -> dict:
         "processor": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
         "single_core_cpu": cpu,
+        "python_executable": sys.executable,
+        # a statically linked CPython (distributions') runs the flight loop faster than one
+        # through libpython.so (a plain source build): timings compare on the same kind
+        "python_shared_libpython": shared_libpython(),
     }
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
