@@ -89,3 +89,43 @@ def test_a_late_period_compiled_equals_the_numpy_path(tau):
         np.testing.assert_allclose(a.omega, b.omega, rtol=1e-14, atol=0)
     with pytest.raises(ValueError, match="one command period"):
         a.advance(n, dt, n * dt)
+
+
+@pytest.mark.parametrize("tau", ["one", "per_rotor"])
+def test_an_on_time_period_in_one_call_is_the_two_calls_bit_for_bit(tau):
+    """``command_period`` (one compiled call without a delay) against ``command_thrusts`` then
+    ``advance`` (NumPy): the same thrust profile, command and speeds to the last bit, thrusts at
+    the speed limits (clipped within the tolerance) and at zero included; what the two calls
+    refuse it refuses with their error, and leaves the state as it was."""
+    from aerotact.vehicle.motor import _on_time_c
+
+    if _on_time_c is None:
+        pytest.skip("numba does not load here: only the NumPy path runs")
+    rng = np.random.default_rng(7)
+    a, b = MotorModel(VM, omega0=np.full(6, 400.0)), MotorModel(VM, omega0=np.full(6, 400.0))
+    if tau == "per_rotor":
+        a.tau_s = b.tau_s = VM.config.rotors.motor_tau_s * rng.uniform(0.8, 1.2, 6)
+    k_f, w_lo, w_hi = VM.config.rotors.k_f, a.omega_min, a.omega_max
+    edges = [k_f * w_hi**2 * (1 + 1e-7), k_f * w_lo**2 * (1 - 1e-7), 0.0, -0.0, -5e-10]
+    dt, n = 1.0 / 1200, 4
+    for i in range(300):
+        T = rng.uniform(1.0, 12.0, 6)
+        if i % 3 == 0:
+            T[rng.integers(6)] = edges[i // 3 % len(edges)]
+        got = a.command_period(T, n, dt)
+        b.command_thrusts(T)
+        want = b.advance(n, dt)
+        assert got.shape == (n, 6) and got.tobytes() == want.tobytes()
+        assert a.omega.tobytes() == b.omega.tobytes() and a.omega_cmd.tobytes() == b.omega_cmd.tobytes()
+        assert a._omega_cmd_prev.tobytes() == b._omega_cmd_prev.tobytes()
+    before = a.omega.copy(), a.omega_cmd.copy()
+    for bad, match in ((np.full(6, VM.thrust_max_n * 1.5), "rotor speeds outside"),
+                       (np.array([np.nan, 1, 1, 1, 1, 1.0]), "finite"), (np.array([-1.0, 1, 1, 1, 1, 1]), "outside")):
+        with pytest.raises(ValueError, match=match):
+            a.command_period(bad, n, dt)
+        assert np.array_equal(a.omega, before[0]) and np.array_equal(a.omega_cmd, before[1])
+    # a late command takes the two calls' path (advance's compiled late period)
+    c, d = MotorModel(VM, omega0=np.full(6, 400.0)), MotorModel(VM, omega0=np.full(6, 400.0))
+    got = c.command_period(np.full(6, 9.0), n, dt, 0.0017)
+    d.command_thrusts(np.full(6, 9.0))
+    assert got.tobytes() == d.advance(n, dt, 0.0017).tobytes()

@@ -264,9 +264,10 @@ class SimPlant:
             raise ValueError(f"rotor thrust command at t={cmd.t} s must be {n} finite thrusts [N], got "
                              f"{np.asarray(thrusts).tolist()}")
         real = self.realism
-        self.motors.command_thrusts(thrusts if real is None else real.quantise(thrusts))
+        if real is not None:
+            thrusts = real.quantise(thrusts)
         delay = 0.0 if real is None else real.command_delay()
-        self._profile = self.motors.advance(self.command_divisor, self.dt, delay)
+        self._profile = self.motors.command_period(thrusts, self.command_divisor, self.dt, delay)
         self._j = 0
         if self.faults:
             self.faults.update(cmd.t, self.world)

@@ -50,6 +50,42 @@ def _late(omega, w_prev, w_cmd, tau, n_steps, dt, delay, k_f, thrusts):  # pragm
 _late_c = jit.njit(_late)
 
 
+def _on_time(T, k_f, w_min, w_max, tol, omega, decay, w_cmd, thrusts):  # pragma: no cover - compiled
+    """:meth:`MotorModel.command_thrusts` then :meth:`MotorModel.advance` without a delay, in one
+    compiled call: the same IEEE operations element by element as the NumPy path (its
+    ``sqrt(max(T, 0) / k_f)``, the clip to the speed limits, ``w_cmd + (w_0 - w_cmd) decay_k``
+    and ``(k_f w) w``), so the same bits. ``decay`` (n_steps + 1, 1 or n) is the NumPy path's
+    table. Writes the speed command into ``w_cmd`` (n,) and each step's thrust into ``thrusts``
+    (n_steps, n); the speeds after the period go into ``omega``. Returns False, writing nothing
+    into ``omega``, when a thrust is not finite or needs a speed beyond the limits (the caller
+    raises the NumPy path's error)."""
+    n = T.shape[0]
+    for j in range(n):
+        t = T[j]
+        if not math.isfinite(t) or t < -1e-9:
+            return False
+        # (t > 0 else +0: NumPy's SIMD maximum(T, 0) keeps the +0 of a T of -0)
+        w = math.sqrt((t if t > 0.0 else 0.0) / k_f)
+        if w < w_min - tol or w > w_max + tol:
+            return False
+        w_cmd[j] = w_max if w > w_max else (w_min if w < w_min else w)
+    n_steps = thrusts.shape[0]
+    per_rotor = decay.shape[1] > 1
+    for j in range(n):
+        wc = w_cmd[j]
+        dw = omega[j] - wc
+        for k in range(n_steps + 1):
+            w = wc + dw * decay[k, j if per_rotor else 0]
+            if k < n_steps:
+                thrusts[k, j] = k_f * w * w
+            else:
+                omega[j] = w
+    return True
+
+
+_on_time_c = jit.njit(_on_time)
+
+
 class MotorModel:
     """Rotor-speed dynamics of all rotors.
 
@@ -99,6 +135,38 @@ class MotorModel:
         self._omega_cmd_prev = self.omega_cmd
         self.omega_cmd = w
 
+    def command_period(self, thrusts: np.ndarray, n_steps: int, dt: float, delay_s: float = 0.0) -> np.ndarray:
+        """:meth:`command_thrusts` then :meth:`advance`: the thrust of each step of the period
+        that this command starts, (n_steps, n) [N]. One compiled call where numba loads and
+        the command is on time (the same numbers as the two calls, which it stands in for)."""
+        T = thrusts
+        if (delay_s or not self.compiled or type(T) is not np.ndarray or T.dtype != np.float64
+                or T.shape != self.omega.shape):
+            self.command_thrusts(thrusts)
+            return self.advance(n_steps, dt, delay_s)
+        decay = self._decay(n_steps, dt)
+        w_cmd = np.empty_like(self.omega)
+        out = np.empty((n_steps, self.omega.shape[0]))
+        omega = self.omega.copy()
+        if not _on_time_c(T, self.k_f, self.omega_min, self.omega_max, 1e-6 * self.omega_max, omega, decay, w_cmd,
+                          out):
+            self.command_thrusts(thrusts)  # raises the error with the thrusts and the limits
+            raise AssertionError("unreachable: the compiled check refused thrusts that command_thrusts took")
+        self._omega_cmd_prev = self.omega_cmd
+        self.omega_cmd = w_cmd
+        self.omega = omega
+        return out
+
+    def _decay(self, n_steps: int, dt: float) -> np.ndarray:
+        """exp(-k dt / tau) for k = 0 .. n_steps, (n_steps + 1, 1) or with a per-rotor tau (n_steps
+        + 1, n) (the last row is the state after the period), kept per (n_steps, dt)."""
+        key = (n_steps, dt)
+        decay = self._decay_cache.get(key)
+        if decay is None:
+            decay = np.exp(-np.arange(n_steps + 1)[:, None] * dt / self.tau_s)
+            self._decay_cache[key] = decay
+        return decay
+
     def advance(self, n_steps: int, dt: float, delay_s: float = 0.0) -> np.ndarray:
         """Advance ``n_steps`` physics steps of ``dt`` seconds; return the thrust applied during
         each step, shape (n_steps, n) [N] (speed at the start of each step).
@@ -108,13 +176,7 @@ class MotorModel:
         """
         if delay_s:
             return self._advance_late(n_steps, dt, delay_s)
-        key = (n_steps, dt)
-        decay = self._decay_cache.get(key)
-        if decay is None:
-            # exp(-k dt / tau) for k = 0 .. n_steps (the last row is the state after the period)
-            decay = np.exp(-np.arange(n_steps + 1)[:, None] * dt / self.tau_s)
-            self._decay_cache[key] = decay
-        return self._follow(self.omega_cmd + (self.omega - self.omega_cmd) * decay)
+        return self._follow(self.omega_cmd + (self.omega - self.omega_cmd) * self._decay(n_steps, dt))
 
     def _advance_late(self, n_steps: int, dt: float, delay_s: float) -> np.ndarray:
         if not (0.0 < delay_s < n_steps * dt):
