@@ -86,6 +86,10 @@ def test_a_rerun_skips_every_finished_row_and_flies_only_new_ones(local_run):
     assert read_log(logs[0]).metadata["flight"]["config_hash"] in {r["config_hash"] for r in rows}
 
 
+# Ray starts its processes by fork + exec; JAX (imported by an earlier test of the same pytest
+# worker, where there was one) warns at every fork of a process with its threads, an exec'd
+# child runs none of them
+@pytest.mark.filterwarnings("ignore:os.fork\\(\\) was called:RuntimeWarning")
 def test_ray_backend_gives_the_same_rows_and_records_failures(local_run, tmp_path):
     """A local Ray runtime of one worker (starts in about 5 s here) flies the same flights to
     the same values; a flight that raises is a failed row with its error (after no retry: the
