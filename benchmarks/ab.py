@@ -15,6 +15,8 @@ tree when that has none, so both sides are measured by the same code. Prints one
 object on stdout; progress on stderr. Per entry: the median of each side, their ratio, and
 the spread (every round's value, min and max), so that the load's noise can be read beside
 the change. ``--nice N`` runs both sides at that niceness (a shared machine).
+``--base-python`` runs the baseline on another interpreter (a venv's ``bin/python`` with the
+project's packages), e.g. the one ``.venv`` had before it was rebuilt.
 """
 
 from __future__ import annotations
@@ -44,9 +46,9 @@ print(json.dumps(res, default=float))
 """
 
 
-def _run(src: Path, args: dict, nice: int = 0) -> dict:
+def _run(src: Path, args: dict, nice: int = 0, python: str = sys.executable) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-c", _RUNNER, json.dumps(args)]
+    cmd = [python, "-c", _RUNNER, json.dumps(args)]
     pre = (lambda: os.nice(nice)) if nice else None
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False, preexec_fn=pre)
     if out.returncode != 0:
@@ -78,7 +80,12 @@ def main() -> None:
     ap.add_argument("--copy-harness", action="store_true",
                     help="Replace the baseline tree's harness by this checkout's (the baseline must be a "
                          "throwaway copy, e.g. from git archive): both sides then report the same fields.")
+    ap.add_argument("--base-python", default=sys.executable,
+                    help="Interpreter of the baseline (default: this one, which runs the after side).")
     a = ap.parse_args()
+    if not (os.path.isfile(a.base_python) and os.access(a.base_python, os.X_OK)):
+        raise SystemExit(f"--base-python {a.base_python!r} is not an executable file")
+    pythons = {"before": a.base_python, "after": sys.executable}
     base, after = a.base.resolve(), a.after.resolve()
     for tree in (base, after):
         if not (tree / "aerotact").is_dir():
@@ -96,7 +103,7 @@ def main() -> None:
         order = [("before", base), ("after", after)] if r % 2 == 0 else [("after", after), ("before", base)]
         for name, src in order:
             sys.stderr.write(f"[ab] round {r + 1}/{a.rounds}: {name}\n")
-            runs[name].append(_entries(_run(src, args, a.nice)))
+            runs[name].append(_entries(_run(src, args, a.nice, pythons[name])))
     keys = [k for k in runs["after"][0] if k in runs["before"][0]]
     out = {}
     for k in keys:
@@ -106,7 +113,7 @@ def main() -> None:
                   "before_runs": bs, "after_runs": fs, "before_min_max": [min(bs), max(bs)],
                   "after_min_max": [min(fs), max(fs)]}
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    print(json.dumps({"base": str(base), "after": str(after), "rounds": a.rounds, "groups": a.only,
+    print(json.dumps({"base": str(base), "after": str(after), "pythons": pythons, "rounds": a.rounds, "groups": a.only,
                       "repeat": a.repeat, "nice": a.nice, "loadavg_end": load, "entries": out}, indent=2))
 
 
