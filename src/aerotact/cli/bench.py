@@ -74,6 +74,11 @@ def bench(
                         force_model=force_model, texture_model=texture_model, n_presses=presses, progress=_say)
     except (ValueError, OSError, InputError) as exc:
         fail(exc, params={"n_presses": "--presses", "cpu": "--cpu", "repeat": "--repeat"})
+    machine = res.get("machine", {})
+    if machine.get("python_shared_libpython"):
+        _say(f"note: this Python ({machine.get('python_executable')}) runs through a shared libpython; a statically "
+             "linked build of its version (a distribution's: `python3 tools/pick_python.py` names one) flies the "
+             "push 5-8 % faster here (docs/performance.md): compare timings on the same kind of build")
     if out is not None:
         import json
 

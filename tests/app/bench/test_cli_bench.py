@@ -67,3 +67,16 @@ def test_run_bench_budgets_only_for_measured_entries():
     d = run_bench(["allocation"], repeat=2, cpu=None)
     assert d["budgets"] == {}
     assert list(GROUPS)[:3] == ["allocation", "controller", "physics"]
+
+
+def test_bench_notes_an_interpreter_through_a_shared_libpython(monkeypatch):
+    """Timings depend on the interpreter's build: the CLI says so on stderr when this one runs
+    through libpython.so, and stays quiet for a static build (stdout holds only the JSON)."""
+    import aerotact.app.bench as bench_mod
+
+    for shared in (True, False):
+        monkeypatch.setattr(bench_mod, "shared_libpython", lambda s=shared: s)
+        r = runner.invoke(app, ["bench", "--only", "allocation", "--repeat", "2", "--json"])
+        assert r.exit_code == 0, r.output
+        assert json.loads(r.stdout)["machine"]["python_shared_libpython"] is shared
+        assert ("runs through a shared libpython" in r.stderr) is shared
