@@ -1,9 +1,9 @@
 """Print the interpreter ``make`` builds ``.venv`` with: the fastest build of ``python3``'s version.
 
 The flight loop is Python-bound. One CPython version can be built in ways that differ by a
-quarter on pure Python code: distributions link the interpreter statically and build it with
-profile-guided optimisation and LTO, while a plain source build (pyenv's default) runs through
-a shared ``libpython.so``. On the project machines the static Debian 3.11.2 flies the bench's
+quarter on pure Python code: distributions commonly link the interpreter statically (many also
+build it with profile-guided optimisation and LTO), while a plain source build (pyenv's
+default) runs without either and through a shared ``libpython.so``. On the project machines the static Debian 3.11.2 flies the bench's
 push 5-8 % faster than pyenv's shared 3.11.7, bit for bit (docs/performance.md).
 
 Candidates are ``python3`` (the first on PATH: it sets the version, so the venv takes the same
