@@ -61,8 +61,10 @@ def test_the_mcap_readers_read_a_killed_log_to_its_last_flush(killed):
             assert count(NonSeekingReader(f, validate_crcs=True).iter_messages()) == (n, t_last)
         d = read_log(path)
         assert d.truncated and d.truncated_reason.startswith("no summary") and d.n_messages == n
-        # everything up to the last flush: at most a flush interval of sim time is lost
-        assert 0 < n <= n_logged and t_logged - FLUSH_S - 0.02 <= t_last <= t_logged
+        # everything up to the last flush: at most a flush interval of sim time is lost (t_last
+        # comes from integer nanoseconds times 1e-9: 4.01 s reads 4.010000000000001 where a kill
+        # found all that was logged flushed)
+        assert 0 < n <= n_logged and t_logged - FLUSH_S - 0.02 <= t_last <= t_logged + 1e-9
         # no gap: every record tick up to the last one read
         np.testing.assert_allclose(d.vehicle.t, np.arange(len(d.vehicle)) * 0.01, atol=1e-9)
         assert d.attachments["config.yaml"] == b"fake: push\n"  # attached as the flight began
@@ -109,7 +111,8 @@ def test_a_killed_flight_leaves_its_config_progress_and_log(tmp_path):
     assert prog["log"] == "flight.mcap" and prog["state"] == "flying" and prog["t_sim_s"] > 1.0
     with open(out / "flight.mcap", "rb") as f:
         n, t_last = count(make_reader(f, validate_crcs=True).iter_messages())
-    assert n >= prog["messages"] and prog["t_sim_s"] <= t_last  # written at a flush, a wall second behind at most
+    # written at a flush, a wall second behind at most (t_last: integer ns times 1e-9, 1 ulp off)
+    assert n >= prog["messages"] and prog["t_sim_s"] <= t_last + 1e-9
     d = read_log(out / "flight.mcap")
     (tmp_path / "attached.yaml").write_bytes(d.attachments["config.yaml"])
     assert d.truncated and load_config(tmp_path / "attached.yaml") == load_config(out / "config.yaml")
