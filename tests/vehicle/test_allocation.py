@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from aerotact.vehicle import Allocator, VehicleModel
@@ -35,11 +35,16 @@ def test_round_trip_inside_feasible_set(frac):
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(finite, min_size=6, max_size=6), st.floats(1.0, 30.0))
+@example([0.0, 4.635111507764801e-11, 0.0, 0.0, 0.0, 4.635111507764801e-11], 1.0)  # the clip's largest gap seen
 def test_bounded_allocation_never_out_of_range(direction, scale):
     w = np.array(direction) * np.array([60, 60, 250, 20, 20, 20]) * scale / 3
     res = ALLOC.allocate(w)
     assert np.all(res.thrusts >= VM.thrust_min_n) and np.all(res.thrusts <= VM.thrust_max_n)
-    np.testing.assert_allclose(res.wrench, VM.B @ res.thrusts, atol=1e-9)
+    # "exact" reports the request after clipping B^-1 w's rounding (up to 1e-9 N a rotor, e.g.
+    # -7e-10 N for a wrench of 1e-9) into the bounds: B times that clip, at most 1e-9 times B's
+    # largest absolute row sum, apart (a Hypothesis example found 1.15e-9 N in Fz)
+    clip = 1e-9 * float(np.abs(VM.B).sum(axis=1).max())
+    np.testing.assert_allclose(res.wrench, VM.B @ res.thrusts, atol=clip + 1e-12)
 
 
 def _cos(a, b):
