@@ -34,6 +34,9 @@ def test_input_mode_refusals_name_the_model(tiny_model, tmp_path):
     import torch
 
     clf, _, _, va = tiny_model
+    # the package's shared model: a test of another module (a recogniser built on it) may have
+    # given it a reference on this pytest worker
+    clf.set_reference(None)
     frame = va.frame(0)
     with pytest.raises(ValueError, match="no-contact reference") as e:
         clf.predict_proba(frame)
