@@ -20,7 +20,7 @@ import numpy as np
 
 from aerotact.files import atomic_path
 from aerotact.perception.texture.model import TextureClassifier
-from aerotact.perception.texture.runtime import OnnxTextureModel, onnx_sha256
+from aerotact.perception.texture.runtime import OnnxTextureModel, onnx_sha256, session_options
 
 __all__ = ["calibration_frames", "export_onnx", "quantize_onnx", "stem_space_to_depth"]
 
@@ -217,15 +217,12 @@ def stem_space_to_depth(m, input_size) -> bool:
 
 def _same_likelihoods(a, b, x: np.ndarray) -> bool:
     """Whether ONNX models ``a`` and ``b`` give the same likelihoods bit for bit for input ``x``
-    (N, 3, h, w) float32 and for the same input scaled past its calibrated range (one thread,
-    onnxruntime's full optimisation: as ``OnnxTextureModel`` runs them)."""
+    (N, 3, h, w) float32 and for the same input scaled past its calibrated range (on one thread
+    with ``session_options``: as ``OnnxTextureModel`` runs them)."""
     import onnxruntime as ort
 
     def run(m, xs):
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = so.inter_op_num_threads = 1
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        s = ort.InferenceSession(m.SerializeToString(), so, providers=["CPUExecutionProvider"])
+        s = ort.InferenceSession(m.SerializeToString(), session_options(1), providers=["CPUExecutionProvider"])
         return [s.run(None, {"x": xi})[0] for xi in xs]
 
     xs = [x[i:i + 16] for i in range(0, len(x), 16)] + [3 * x[:16]]

@@ -87,6 +87,19 @@ def onnx_sha256(data: bytes, header: dict) -> str:
     return payload_sha256([("header", header_text(header)), *fields])
 
 
+def session_options(num_threads: int):
+    """onnxruntime's options for the texture network: ``num_threads`` intra-op threads, one
+    inter-op thread, sequential execution, every graph optimisation."""
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = int(num_threads)
+    so.inter_op_num_threads = 1
+    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    return so
+
+
 class OnnxTextureModel(ReferencedInput):
     """The exported classifier on onnxruntime (the real-time path).
 
@@ -113,14 +126,10 @@ class OnnxTextureModel(ReferencedInput):
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"ONNX model {str(path)!r} does not exist")
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = int(num_threads)
-        so.inter_op_num_threads = 1
-        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         data = path.read_bytes()
         try:
-            self.session = ort.InferenceSession(data, so, providers=providers or ["CPUExecutionProvider"])
+            self.session = ort.InferenceSession(data, session_options(num_threads),
+                                                providers=providers or ["CPUExecutionProvider"])
         except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own types
             raise ValueError(f"{str(path)!r} is not a loadable ONNX model: {exc}") from exc
         props = self.session.get_modelmeta().custom_metadata_map
@@ -434,11 +443,16 @@ class TextureWorker:
         self._times = []
         return frames, times
 
+    def _run_here(self) -> list[TextureEstimate]:
+        """Run the frames kept on the caller's thread; their estimates."""
+        frames, times = self._take_kept()
+        return self._estimates(self._call(frames, times), times)
+
     def _run_kept(self) -> list[TextureEstimate]:
         """Run the frames kept (threaded: start them, after collecting the batch in flight)."""
-        frames, times = self._take_kept()
         if not self.threaded:
-            return self._estimates(self._call(frames, times), times)
+            return self._run_here()
+        frames, times = self._take_kept()
         ready = self.collect()
         if self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="texture", initializer=_same_thread_limits,
@@ -482,8 +496,7 @@ class TextureWorker:
         try:
             out = self.collect()
             if self._times:
-                frames, times = self._take_kept()
-                out += self._estimates(self._call(frames, times), times)
+                out += self._run_here()
             return out
         finally:
             self._times = []
