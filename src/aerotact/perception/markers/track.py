@@ -31,6 +31,7 @@ from enum import IntEnum
 import cv2
 import numpy as np
 
+from aerotact.perception.markers import blobmap as _blob
 from aerotact.perception.markers import lk as _lk
 from aerotact.perception.markers.detect import MarkerGrid, detect_markers
 from aerotact.perception.markers.image import check_color_order, check_reference, odd_size, read_only, to_gray
@@ -235,6 +236,8 @@ class MarkerTracker:
         diam = grid.marker_diameter_px
         kb = odd_size(2.0 * diam + 3)
         self._blackhat_k = cv2.getStructuringElement(cv2.MORPH_RECT, (kb, kb))
+        # the blob map in one compiled call where it computes OpenCV's passes here (bit for bit)
+        self._blob = (_blob.BlobMapper(self.shape, kb, self.color_order == "bgr") if _blob.available() else None)
 
         sel = grid.selected
         self.reference_px = read_only(grid.positions_px[sel].astype(np.float64))
@@ -290,6 +293,10 @@ class MarkerTracker:
         -------
         ndarray, (H, W) uint8
         """
+        blob = self._blob
+        if blob is not None and frame.shape == blob.shape + (3,) and frame.dtype == np.uint8 \
+                and frame.flags.c_contiguous:
+            return blob(frame)
         gray = to_gray(frame, self.color_order)
         closed = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, self._blackhat_k)
         if _lk.AVAILABLE:  # the passes of _darkness in one lookup per pixel, bit for bit
