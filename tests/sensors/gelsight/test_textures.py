@@ -105,12 +105,15 @@ def test_texture_names_are_the_project_vocabulary():
 
 
 def test_border_index_wraps_and_mirrors_every_index():
-    """The warps' border rule (kernels._border_index, compiled) against Python's modulo and
-    OpenCV's BORDER_REFLECT, over three periods each way."""
+    """The warps' border rules (kernels._border_index and _wrap_index, compiled) against Python's
+    modulo and OpenCV's BORDER_REFLECT, over three periods each way."""
     from aerotact.sensors.gelsight import kernels
 
     for n in (1, 2, 7, 727):
         for i in range(-3 * n - 2, 3 * n + 2):
             assert kernels._border_index(i, n, True) == i % n
+            # the warp's periodic border: the index and its right neighbour without a division
+            xa = kernels._wrap_index(i, n)
+            assert xa == i % n and (xa + 1 if xa + 1 < n else 0) == (i + 1) % n
             if -n <= i < 2 * n:
                 assert kernels._border_index(i, n, False) == (-i - 1 if i < 0 else 2 * n - 1 - i if i >= n else i)

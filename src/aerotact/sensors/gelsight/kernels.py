@@ -135,6 +135,16 @@ def _border_index(i, n, wrap):  # pragma: no cover - compiled
     return i
 
 
+def _wrap_index(i, n):  # pragma: no cover - compiled
+    """``i % n`` (n > 0) by adding or subtracting ``n``: the warps' samples lie within a period
+    or two of the extent, where this takes a step or two instead of an integer division."""
+    while i < 0:
+        i += n
+    while i >= n:
+        i -= n
+    return i
+
+
 def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1):  # pragma: no cover - compiled
     """out[i, j] = src sampled bilinearly at (x, y) = m @ (c0 + j, r0 + i, 1), float32 (r1 - r0, c1 - c0).
 
@@ -168,6 +178,11 @@ def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1): 
                 continue
             if 0 <= xi and xi + 1 < ext_w and 0 <= yi and yi + 1 < ext_h:
                 xa, xb, ya, yb = xi, xi + 1, yi, yi + 1
+            elif wrap:  # (the periodic border without _border_index's four divisions)
+                xa = _wrap_index(xi, ext_w)
+                ya = _wrap_index(yi, ext_h)
+                xb = xa + 1 if xa + 1 < ext_w else 0
+                yb = ya + 1 if ya + 1 < ext_h else 0
             else:
                 xa, xb = _border_index(xi, ext_w, wrap), _border_index(xi + 1, ext_w, wrap)
                 ya, yb = _border_index(yi, ext_h, wrap), _border_index(yi + 1, ext_h, wrap)
@@ -182,6 +197,7 @@ def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1): 
 
 
 _border_index = _jit(_border_index)
+_wrap_index = _jit(_wrap_index)
 affine_bilinear = _jit(_affine_bilinear)
 
 
