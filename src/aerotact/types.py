@@ -8,6 +8,8 @@ Arrays inside a message are not copied on construction; producers hand over fres
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +32,45 @@ __all__ = [
     "WrenchCommand",
     "AttitudeThrustCommand",
     "Command",
+    "fast_init",
 ]
+
+
+def fast_init(cls):
+    """Give a frozen, slotted dataclass an ``__init__`` that sets each slot through the slot's
+    own descriptor (``member.__set__``) where the dataclass's goes through
+    ``object.__setattr__``: the same instance (still frozen: assignment later raises
+    ``FrozenInstanceError``), built about twice as fast, for the messages and the telemetry that
+    a flight makes at 300-1200 Hz. The signature is the dataclass's: the same names, order and
+    defaults (a ``default_factory`` called when the argument is left out). A class with a
+    ``__post_init__``, an ``init=False`` or keyword-only field, or without frozen slots keeps
+    the dataclass's ``__init__``. Apply it on top of ``@dataclass(frozen=True, slots=True)``."""
+    fields = dataclasses.fields(cls)
+    if not (cls.__dataclass_params__.frozen and "__slots__" in cls.__dict__) or hasattr(cls, "__post_init__") \
+            or any(not f.init or f.kw_only for f in fields):
+        return cls
+    ns: dict = {"_MISSING": dataclasses.MISSING}
+    params, body = [], []
+    for i, f in enumerate(fields):
+        ns[f"_set{i}"] = cls.__dict__[f.name].__set__
+        if f.default is not dataclasses.MISSING:
+            ns[f"_default{i}"] = f.default
+            params.append(f"{f.name}=_default{i}")
+        elif f.default_factory is not dataclasses.MISSING:
+            ns[f"_factory{i}"] = f.default_factory
+            params.append(f"{f.name}=_MISSING")
+            body.append(f"    if {f.name} is _MISSING:\n        {f.name} = _factory{i}()")
+        else:
+            params.append(f.name)
+        body.append(f"    _set{i}(self, {f.name})")
+    exec(f"def __init__(self, {', '.join(params)}):\n" + "\n".join(body or ["    pass"]), ns)
+    init = ns["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__module__ = cls.__module__
+    init.__signature__ = inspect.signature(cls.__init__)  # (shows a factory as the dataclass does)
+    init.dataclass_init = cls.__init__  # the dataclass's own, for the tests
+    cls.__init__ = init
+    return cls
 
 
 # The wall textures of the paper (Fig. 4) plus "none" (no contact), in class-id order: the
@@ -51,6 +91,7 @@ TEXTURE_CLASSES: tuple[str, ...] = (
 CONTACT_LABEL: int = -1
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class VehicleState:
     """Rigid-body state of the vehicle (true or estimated).
@@ -76,6 +117,7 @@ class VehicleState:
     omega: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Setpoint:
     """Motion reference at one instant.
@@ -100,6 +142,7 @@ class Setpoint:
     omega: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class MocapSample:
     """A motion-capture pose.
@@ -122,6 +165,7 @@ class MocapSample:
     R: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class ImuSample:
     """Flight-controller IMU reading at the CoM.
@@ -141,6 +185,7 @@ class ImuSample:
     accel: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class AllocationResult:
     """Outcome of control allocation for one body wrench request.
@@ -169,6 +214,7 @@ class AllocationResult:
     mode: str = "exact"
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class TipContact:
     """Contact between the GelSight pad and the environment (ground truth from physics).
@@ -201,6 +247,7 @@ class TipContact:
     torsion_nm: float = 0.0
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class BaseWrench:
     """Wrench at the rod base (F/T sensing frame), true or measured: the F/T sample message.
@@ -222,6 +269,7 @@ class BaseWrench:
     torque: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class TactileTruth:
     """Ground truth of a simulated tactile frame, for evaluation only (never for control).
@@ -255,6 +303,7 @@ class TactileTruth:
     force_saturated: bool = False
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class TactileFrame:
     """One GelSight camera frame, as the onboard stack receives it (no ground truth: a
@@ -278,6 +327,7 @@ class TactileFrame:
     image: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class StateEstimate:
     """A vehicle state estimate made outside the stack (an autopilot's EKF, e.g. PX4 over
@@ -296,6 +346,7 @@ class StateEstimate:
     state: VehicleState
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class PlantStart:
     """What the stack is told before the flight: where the vehicle stands and, with a tactile
@@ -317,6 +368,7 @@ class PlantStart:
 # ------------------------------------------------------------------ commands (stack -> plant)
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class RotorThrustCommand:
     """Rotor thrusts, when the stack runs its own allocation.
@@ -333,6 +385,7 @@ class RotorThrustCommand:
     thrusts: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class WrenchCommand:
     """A body wrench for an autopilot that allocates it to its rotors.
@@ -350,6 +403,7 @@ class WrenchCommand:
     wrench_B: np.ndarray
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class AttitudeThrustCommand:
     """An attitude and a 3-D thrust for an autopilot that runs the attitude loop and the

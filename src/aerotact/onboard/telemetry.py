@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from aerotact.types import Setpoint, TactileFrame, VehicleState
+from aerotact.types import Setpoint, TactileFrame, VehicleState, fast_init
 
 __all__ = ["TactileResult", "Telemetry"]
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class TactileResult:
     """The tactile pipeline's output for one frame.
@@ -47,6 +48,7 @@ class TactileResult:
     contact_started: bool
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Telemetry:
     """The stack after one controller tick.

@@ -58,6 +58,7 @@ from aerotact.types import (
     TactileTruth,
     VehicleState,
     WrenchCommand,
+    fast_init,
 )
 from aerotact.vehicle.allocation import Allocator
 from aerotact.vehicle.motor import MotorModel
@@ -111,6 +112,7 @@ def capture_tactile(world: World, camera: GelSightCamera) -> None:
     camera.capture(world.time, contact, surface.texture, surface.local_m, R_W_E, R_wall, tip, world.tip_velocity())
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class PlantTruth:
     """Ground truth at one instant (for the recorder and the metrics, never the stack).
