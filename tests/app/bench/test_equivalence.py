@@ -405,6 +405,32 @@ def test_compiled_relief_imprint_equals_the_numpy_passes_bit_for_bit():
         np.testing.assert_array_equal(got_imprint.view(np.uint32), imprint.view(np.uint32))
 
 
+def test_compiled_displacement_field_equals_numpy_to_the_rounding_level():
+    """The gel's in-plane displacement at points inside and outside the contact, with shear
+    (stick and gross slip), twist and none: the compiled call against the NumPy passes."""
+    from aerotact.sensors.gelsight import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba does not load here")
+    cm = GelContactModel(GelSightConfig())
+    rng = np.random.default_rng(9)
+    pts = np.concatenate([rng.uniform(-10, 10, (400, 2)), [[0.0, 0.0]]])
+    n_shear = n_twist = 0
+    for c in _random_contacts(cm.config, 80, seed=9):
+        force = float(c.normal_force_n)
+        if force <= 0:
+            continue
+        d_m = cm.indentation_m(force)
+        a_m = float(np.sqrt(cm.config.gel_radius_mm * 1e-3 * d_m))
+        disp, _, _ = cm._displacement(c, c.centre_mm, force, a_m, 3.0 * force / (2.0 * np.pi * a_m**2))
+        n_shear += disp.q0_pa > 0
+        n_twist += disp.twist_rad != 0
+        here = pts + np.asarray(c.centre_mm)
+        got, want = disp(here), disp.numpy_call(here)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    assert n_shear > 20 and n_twist > 20
+
+
 def test_contact_centre_displacement_and_percentile_equal_numpy_bit_for_bit():
     from aerotact.sensors.gelsight.contact import _percentile
 
@@ -417,6 +443,7 @@ def test_contact_centre_displacement_and_percentile_equal_numpy_bit_for_bit():
         p0 = 3.0 * force / (2.0 * np.pi * a_m**2)
         disp, _, _ = cm._displacement(c, c.centre_mm, force, a_m, p0)
         np.testing.assert_array_equal(np.array(disp.at_centre_mm()), disp(np.array([c.centre_mm]))[0])
+        np.testing.assert_array_equal(np.array(disp.at_centre_mm()), disp.numpy_call(np.array([c.centre_mm]))[0])
     for n in (1, 2, 7, 10, 11, 1000, 20001):
         for scale in (1.0, 1e-3):
             x = (rng.exponential(scale, n)).astype(np.float32)

@@ -166,7 +166,34 @@ class GelDisplacement:
         -------
         ndarray, (N, 2) float64
             Displacement (ux, uy) of the gel surface at those points, mm, frame S.
+
+        Point by point in one compiled call where numba loads (``kernels.gel_displacement``:
+        libm's exp and pow, the dot products in index order; :meth:`numpy_call`, the NumPy
+        passes, to the rounding level).
         """
+        if not kernels.AVAILABLE:
+            return self.numpy_call(points_mm)
+        pts = np.ascontiguousarray(points_mm, dtype=float).reshape(-1, 2)
+        out = np.zeros_like(pts)
+        a = self.a_m
+        if a <= 0.0:
+            return out
+        nu, G, q0, c = self.poisson_ratio, self.shear_modulus_pa, self.q0_pa, self.c_m
+        shear = q0 > 0.0
+        # the scalar factors as numpy_call forms them (Python floats, its order)
+        k_a = np.pi * q0 / (32.0 * G * a)
+        q0_c = q0 * c / a if c > 0.0 else 0.0
+        k_c = np.pi * q0_c / (32.0 * G * c) if c > 0.0 else 0.0
+        ex0, ex1 = (float(v) for v in self.shear_dir)
+        kernels.gel_displacement(pts, out, float(self.centre_m[0]), float(self.centre_m[1]), a, a * a, a**3, c,
+                                 self.decay_m, self.radial_gain * self.p0_pa, ex0, ex1, shear,
+                                 k_a, 4.0 * (2.0 - nu) * a**2, k_a * 2.0 * nu,
+                                 k_c, 4.0 * (2.0 - nu) * c**2, k_c * 2.0 * nu, 4.0 - 3.0 * nu, 4.0 - nu,
+                                 float(self.twist_rad))
+        return out
+
+    def numpy_call(self, points_mm: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` by NumPy passes (the reference of the compiled call)."""
         pts = np.asarray(points_mm, dtype=float).reshape(-1, 2) * 1e-3
         out = np.zeros_like(pts)
         a = self.a_m

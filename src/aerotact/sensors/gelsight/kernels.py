@@ -17,7 +17,8 @@ Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the ref
   and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
   within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
   order), ``apply_transmission`` (one product instead of OpenCV's passes), ``affine_bilinear``
-  (exact bilinear weights instead of OpenCV's 1/32-px tables).
+  (exact bilinear weights instead of OpenCV's 1/32-px tables), ``gel_displacement`` (libm's exp
+  and pow where NumPy has its own SIMD ones, the dot products without BLAS).
 
 ``AVAILABLE`` is False where numba does not import (then the callers use their NumPy
 passes); ``tests/app/bench/test_equivalence.py`` checks both paths against each other.
@@ -27,10 +28,12 @@ compiles: about a second per kernel, see docs/performance.md).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields",
-           "contact_shading_gains", "disc_box", "hertz_height", "hertz_height_combine", "hertz_height_parts",
+           "contact_shading_gains", "disc_box", "gel_displacement", "hertz_height", "hertz_height_combine", "hertz_height_parts",
            "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
 
 from aerotact.jit import AVAILABLE
@@ -199,6 +202,61 @@ def _affine_bilinear(src, r_off, c_off, ext_h, ext_w, wrap, m, r0, r1, c0, c1): 
 _border_index = _jit(_border_index)
 _wrap_index = _jit(_wrap_index)
 affine_bilinear = _jit(_affine_bilinear)
+
+
+def _gel_displacement(pts_mm, out, cx, cy, a, a2, a3, c, decay, rg_p0, ex0, ex1, shear, k_a, c1_a, s_a, k_c, c1_c, s_c,
+                      c2, c3, twist):  # pragma: no cover - compiled
+    """``GelDisplacement.__call__`` point by point into ``out`` (N, 2) [mm] for ``pts_mm`` (N, 2)
+    [mm]: the same operations in the same order on Python's scalars (``a2`` = a*a, ``a3`` = a**3;
+    per Cerruti term of radius R: ``k`` = pi q0 / (32 G R), ``c1`` = 4 (2 - nu) R**2, ``s`` = 2 k nu;
+    ``c2`` = 4 - 3 nu, ``c3`` = 4 - nu). libm's hypot, exp and pow and the dot products in index
+    order, where NumPy runs its own SIMD exp and pow and BLAS: equal to the rounding level."""
+    for i in range(pts_mm.shape[0]):
+        rx = pts_mm[i, 0] * 1e-3 - cx
+        ry = pts_mm[i, 1] * 1e-3 - cy
+        r = math.hypot(rx, ry)
+        rs = max(r, 1e-12)
+        hx = rx / rs
+        hy = ry / rs
+        outside = r > a
+        damp = 1.0
+        if outside:
+            e = (r - a) / decay
+            damp = math.exp(-(e * e))
+            shape = a2 / rs
+        else:
+            rho = min(r / a, 1.0)
+            shape = a * (1.0 - (1.0 - rho * rho) ** 1.5) / max(rho, 1e-12)
+        u_r = rg_p0 * shape * damp
+        o0 = 0.0 + u_r * hx
+        o1 = 0.0 + u_r * hy
+        if shear:
+            x = rx * ex0 + ry * ex1
+            y = rx * -ex1 + ry * ex0
+            sc = min(1.0, a / rs)
+            xs = x * sc
+            ys = y * sc
+            ux = k_a * (c1_a - c2 * (xs * xs) - c3 * (ys * ys)) * sc
+            uy = s_a * xs * ys * sc
+            if c > 0.0:
+                sc = min(1.0, c / rs)
+                xs = x * sc
+                ys = y * sc
+                ux = ux - k_c * (c1_c - c2 * (xs * xs) - c3 * (ys * ys)) * sc
+                uy = uy - s_c * xs * ys * sc
+            ux = ux * damp
+            uy = uy * damp
+            o0 = o0 + (ux * ex0 + uy * -ex1)
+            o1 = o1 + (ux * ex1 + uy * ex0)
+        if twist != 0.0:
+            u_t = twist * (a3 / (rs * rs) if outside else r) * damp
+            o0 = o0 + u_t * -hy
+            o1 = o1 + u_t * hx
+        out[i, 0] = o0 * 1e3
+        out[i, 1] = o1 * 1e3
+
+
+gel_displacement = _jit(_gel_displacement)
 
 
 def _asin01(x):  # pragma: no cover - compiled
