@@ -113,3 +113,23 @@ def test_golden_image() -> None:
     diff = np.abs(frame.astype(int) - golden.astype(int))
     assert diff.mean() < 0.5, f"mean abs diff {diff.mean():.2f} DN"
     assert np.percentile(diff, 99.9) <= 4, f"99.9th percentile diff {np.percentile(diff, 99.9)} DN"
+
+
+def test_marker_outlines_built_with_the_compiled_cosines_are_numpys(monkeypatch) -> None:
+    """The renderer's marker kernels (their outlines' harmonics, kernels.harmonic_cos) are the
+    NumPy construction's bit for bit; and the cosines themselves on arguments of every size."""
+    from aerotact.sensors.gelsight import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba does not load here")
+    rng = np.random.default_rng(4)
+    theta = rng.uniform(-np.pi, np.pi, (5, 7, 9)) * rng.choice([1.0, 1e-9, 40.0], (5, 7, 9))
+    harm, phase = np.arange(2, 5), rng.uniform(0, 2 * np.pi, 3)
+    got = kernels.harmonic_cos(theta, harm, phase).reshape((3,) + theta.shape)
+    want = np.cos(harm[:, None, None, None] * theta + phase[:, None, None, None])
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+    radii = np.linspace(2.5, 3.5, 12)
+    fast = FastRenderer(GelSightConfig(), seed=11, marker_radius_px=radii)._kernels
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    plain = FastRenderer(GelSightConfig(), seed=11, marker_radius_px=radii)._kernels
+    np.testing.assert_array_equal(fast.view(np.uint32), plain.view(np.uint32))

@@ -12,7 +12,7 @@ Two kinds (each caller keeps its NumPy/OpenCV passes behind ``fused`` as the ref
   NumPy's own search for ``interp``, its pairwise float32 sums and its linspace steps):
   ``hertz_height_parts``/``hertz_height_combine``, ``disc_box``, ``relief_inside``,
   ``relief_table``, ``relief_imprint``, ``contact_fields``, ``marker_coverage``,
-  ``active_box``, ``noisy_uint8``;
+  ``active_box``, ``noisy_uint8``, ``harmonic_cos`` (libm's cos, which NumPy's float64 cos is here);
 - to the rounding level (issue 18's second step; the flights' statistics over 10 seeds before
   and after are in docs/performance.md): ``hertz_height`` (its own float32 asin and exp,
   within 2.3 and 1 ulp), ``contact_shading_gains`` (the weights factored: products in another
@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 __all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields",
-           "contact_shading_gains", "disc_box", "gel_displacement", "hertz_height", "hertz_height_combine", "hertz_height_parts",
+           "contact_shading_gains", "disc_box", "gel_displacement", "harmonic_cos", "hertz_height", "hertz_height_combine", "hertz_height_parts",
            "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
 
 from aerotact.jit import AVAILABLE
@@ -119,6 +119,24 @@ def _marker_coverage(cov, kern, marker_px, half, ph):  # pragma: no cover - comp
 
 
 marker_coverage = _jit(_marker_coverage)
+
+
+def _harmonic_cos(theta, harm, phase):  # pragma: no cover - compiled
+    """out[h] = cos(harm[h] theta + phase[h]) for float64 ``theta`` of any shape (C order):
+    libm's cos element by element, as NumPy's float64 cos computes it (checked bit for bit in
+    the tests), without its loop's overhead; (len(harm),) + theta.shape float64."""
+    t = theta.reshape(-1)
+    out = np.empty((harm.shape[0], t.size))
+    for h in range(harm.shape[0]):
+        m = np.float64(harm[h])
+        ph = phase[h]
+        o = out[h]
+        for j in range(t.size):
+            o[j] = math.cos(m * t[j] + ph)
+    return out
+
+
+harmonic_cos = _jit(_harmonic_cos)
 
 
 # ---- rounding-level passes (not bit for bit with the NumPy/OpenCV formulation they replace) ----

@@ -221,14 +221,18 @@ class FastRenderer:
         dyy = dx[:, None, :, None]  # (pv, 1, i, 1)
         rho = np.sqrt(dxx**2 + dyy**2)  # (pv, pu, i, j)
         theta = np.arctan2(dyy, dxx)
-        kernels = np.empty((n, ph, ph, k, k), np.float32)
+        kern = np.empty((n, ph, ph, k, k), np.float32)
         for i in range(n):
-            r_theta = radii[i] * (1.0 + np.tensordot(amp[i], np.cos(harm[:, None, None, None, None] * theta + phase[i][:, None, None, None, None]), axes=1))
+            if kernels.AVAILABLE:  # (the same cosines, without NumPy's per-element overhead)
+                harmonics = kernels.harmonic_cos(theta, harm, phase[i]).reshape((len(harm),) + theta.shape)
+            else:
+                harmonics = np.cos(harm[:, None, None, None, None] * theta + phase[i][:, None, None, None, None])
+            r_theta = radii[i] * (1.0 + np.tensordot(amp[i], harmonics, axes=1))
             # Grainy ink: a fixed, slightly smoothed density variation inside the dot.
             grain = cv2.GaussianBlur(rng.standard_normal((k, k)).astype(np.float32), (0, 0), 0.7)
             grain *= cfg.marker_grain / max(float(grain.std()), 1e-9)
-            kernels[i] = ndtr((r_theta - rho) / edge) * (1.0 + grain)[None, None]
-        self._kernels = kernels.reshape(n, ph, ph, k * k)
+            kern[i] = ndtr((r_theta - rho) / edge) * (1.0 + grain)[None, None]
+        self._kernels = kern.reshape(n, ph, ph, k * k)
 
     def _marker_coverage(self, marker_px: np.ndarray) -> np.ndarray:
         """Fraction of each pixel covered by a marker, (H, W) float32 in [0, 1].
