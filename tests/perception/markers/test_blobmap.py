@@ -32,7 +32,8 @@ def test_darkness_of_every_pair_is_the_tables() -> None:
     table = np.empty((256, 256), np.uint8)
     blobmap._darkness_table_c(table)
     assert np.array_equal(table, _DARKNESS_TABLE)
-    assert _DARKNESS_TABLE[200, 40] == 195 and _DARKNESS_TABLE[200, 200] == 0  # 255 * 160 / 200 -> 204 -> 166 * 255 / 217
+    # 255 * 160 / 200 -> 204, less 38 -> 166, * 255 / 217 -> 195
+    assert _DARKNESS_TABLE[200, 40] == 195 and _DARKNESS_TABLE[200, 200] == 0
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -74,6 +75,12 @@ def test_tracker_uses_it_and_keeps_opencv_for_other_frames(sim) -> None:
     assert np.array_equal(tr.blob_map(frame), want)
 
 
-def test_mapper_refuses_an_even_square() -> None:
+def test_mapper_refuses_an_even_square_and_frames_it_cannot_read() -> None:
     with pytest.raises(ValueError, match="odd k"):
         blobmap.BlobMapper((10, 10), 4, False)
+    mapper = blobmap.BlobMapper((10, 12), 5, False)
+    strided = np.zeros((10, 24, 3), np.uint8)[:, ::2]
+    for bad in (np.zeros((10, 11, 3), np.uint8), np.zeros((10, 12, 3), np.float32), strided):
+        assert not mapper.accepts(bad)
+        with pytest.raises(ValueError, match=r"\(10, 12, 3\) uint8"):
+            mapper(bad)

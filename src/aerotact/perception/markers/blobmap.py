@@ -239,8 +239,17 @@ class BlobMapper:
         self._rows = [np.empty((h, w + k - 1), np.uint8) for _ in range(2)]
         self._closed = np.empty((h, w), np.uint8)
 
+    def accepts(self, frame: np.ndarray) -> bool:
+        """``frame`` is what the compiled call reads: (H, W, 3) uint8 of this shape, C-contiguous."""
+        return (isinstance(frame, np.ndarray) and frame.shape == self.shape + (3,) and frame.dtype == np.uint8
+                and frame.flags.c_contiguous)
+
     def __call__(self, frame: np.ndarray) -> np.ndarray:
         """The blob map of ``frame`` ((H, W, 3) uint8, C-contiguous), a new (H, W) uint8 array."""
+        if not self.accepts(frame):
+            got = (frame.shape, frame.dtype, "C-contiguous" if frame.flags.c_contiguous else "strided") \
+                if isinstance(frame, np.ndarray) else type(frame).__name__
+            raise ValueError(f"BlobMapper takes C-contiguous {self.shape + (3,)} uint8 frames, got {got}")
         out = np.empty(self.shape, np.uint8)
         _blob_map_c(frame, self.bgr, self.k, out, self._closed, *self._pad, *self._rows)
         return out

@@ -294,8 +294,7 @@ class MarkerTracker:
         ndarray, (H, W) uint8
         """
         blob = self._blob
-        if blob is not None and frame.shape == blob.shape + (3,) and frame.dtype == np.uint8 \
-                and frame.flags.c_contiguous:
+        if blob is not None and blob.accepts(frame):
             return blob(frame)
         gray = to_gray(frame, self.color_order)
         closed = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, self._blackhat_k)

@@ -33,8 +33,9 @@ import math
 import numpy as np
 
 __all__ = ["AVAILABLE", "active_box", "affine_bilinear", "apply_transmission", "contact_fields",
-           "contact_shading_gains", "disc_box", "gel_displacement", "harmonic_cos", "hertz_height", "hertz_height_combine", "hertz_height_parts",
-           "marker_coverage", "noisy_uint8", "relief_imprint", "relief_inside", "relief_table"]
+           "contact_shading_gains", "disc_box", "gel_displacement", "harmonic_cos", "hertz_height",
+           "hertz_height_combine", "hertz_height_parts", "marker_coverage", "noisy_uint8", "relief_imprint",
+           "relief_inside", "relief_table"]
 
 from aerotact.jit import AVAILABLE
 from aerotact.jit import njit as _jit
