@@ -45,6 +45,19 @@ def _gray(frame, bgr, out):  # pragma: no cover - compiled
         o[p] = np.uint8((v + 16384) >> 15)
 
 
+def _extreme(ra, rb, out, n, use_max):  # pragma: no cover - compiled
+    """out[j] = max (min) of ra[j] and rb[j], j < n: a select on whole rows, which the compiler
+    vectorises (the rows are separate views, not one row at an offset index)."""
+    if use_max:
+        for j in range(n):
+            x, y = ra[j], rb[j]
+            out[j] = x if x > y else y
+    else:
+        for j in range(n):
+            x, y = ra[j], rb[j]
+            out[j] = x if x < y else y
+
+
 def _along_rows(src, k, use_max, ident, dst, r0, a_buf, b_buf):  # pragma: no cover - compiled
     """dst[r0 + i, j] = max (min) of src[i, j - k // 2 .. j + k // 2], pixels beyond the row
     read as ``ident``; ``a_buf``, ``b_buf``: (H, W + k - 1) uint8 work arrays."""
@@ -65,31 +78,13 @@ def _along_rows(src, k, use_max, ident, dst, r0, a_buf, b_buf):  # pragma: no co
         n -= s
         for i in range(h):
             ra = a[i]
-            rb = ra[s:]  # (a view, not an offset index: the loop below then vectorises)
-            out = b[i]
-            if use_max:
-                for j in range(n):
-                    x, y = ra[j], rb[j]
-                    out[j] = x if x > y else y
-            else:
-                for j in range(n):
-                    x, y = ra[j], rb[j]
-                    out[j] = x if x < y else y
+            _extreme_c(ra, ra[s:], b[i], n, use_max)
         a, b = b, a
         s *= 2
     off = k - s  # the k samples from j on: the s from j and the s from j + k - s
     for i in range(h):
         ra = a[i]
-        rb = ra[off:]
-        out = dst[r0 + i]
-        if use_max:
-            for j in range(w):
-                x, y = ra[j], rb[j]
-                out[j] = x if x > y else y
-        else:
-            for j in range(w):
-                x, y = ra[j], rb[j]
-                out[j] = x if x < y else y
+        _extreme_c(ra, ra[off:], dst[r0 + i], w, use_max)
 
 
 def _along_cols(pad, k, use_max, dst, a_buf, b_buf):  # pragma: no cover - compiled
@@ -102,28 +97,12 @@ def _along_cols(pad, k, use_max, dst, a_buf, b_buf):  # pragma: no cover - compi
     while 2 * s <= k:
         n -= s
         for i in range(n):
-            ra, rb, out = a[i], a[i + s], b[i]
-            if use_max:
-                for j in range(w):
-                    x, y = ra[j], rb[j]
-                    out[j] = x if x > y else y
-            else:
-                for j in range(w):
-                    x, y = ra[j], rb[j]
-                    out[j] = x if x < y else y
+            _extreme_c(a[i], a[i + s], b[i], w, use_max)
         a, b = b, (b_buf if s == 1 else a)
         s *= 2
     off = k - s
     for i in range(dst.shape[0]):
-        ra, rb, out = a[i], a[i + off], dst[i]
-        if use_max:
-            for j in range(w):
-                x, y = ra[j], rb[j]
-                out[j] = x if x > y else y
-        else:
-            for j in range(w):
-                x, y = ra[j], rb[j]
-                out[j] = x if x < y else y
+        _extreme_c(a[i], a[i + off], dst[i], w, use_max)
 
 
 def _darkness(c, g):  # pragma: no cover - compiled
@@ -139,25 +118,28 @@ def _darkness(c, g):  # pragma: no cover - compiled
     return np.uint8(v if v < f32(255.0) else f32(255.0))
 
 
+def _square(src, k, use_max, ident, dst, pad, a_buf, b_buf, ra_buf, rb_buf):  # pragma: no cover - compiled
+    """dst = max (min) of src over the k x k square around each pixel, pixels beyond the frame
+    read as ``ident``: along the rows into ``pad``'s middle rows, then along its columns (``dst``
+    may be ``src``)."""
+    h, w = src.shape
+    r = k // 2
+    for i in range(r):
+        for j in range(w):
+            pad[i, j] = ident
+            pad[r + h + i, j] = ident
+    _along_rows_c(src, k, use_max, ident, pad, r, ra_buf, rb_buf)
+    _along_cols_c(pad, k, use_max, dst, a_buf, b_buf)
+
+
 def _blob_map(frame, bgr, k, out, closed, pad, a_buf, b_buf, ra_buf, rb_buf):  # pragma: no cover - compiled
     """out = the blob map of ``frame`` (see the module docstring); ``closed`` receives the
     closing. Work arrays: ``pad``, ``a_buf``, ``b_buf`` (H + k - 1, W), ``ra_buf``, ``rb_buf``
     (H, W + k - 1), uint8."""
     h, w = out.shape
-    r = k // 2
     _gray_c(frame, bgr, out)
-    for i in range(r):
-        for j in range(w):
-            pad[i, j] = 0
-            pad[r + h + i, j] = 0
-    _along_rows_c(out, k, True, np.uint8(0), pad, r, ra_buf, rb_buf)
-    _along_cols_c(pad, k, True, closed, a_buf, b_buf)
-    for i in range(r):
-        for j in range(w):
-            pad[i, j] = 255
-            pad[r + h + i, j] = 255
-    _along_rows_c(closed, k, False, np.uint8(255), pad, r, ra_buf, rb_buf)
-    _along_cols_c(pad, k, False, closed, a_buf, b_buf)
+    _square_c(out, k, True, np.uint8(0), closed, pad, a_buf, b_buf, ra_buf, rb_buf)  # dilation
+    _square_c(closed, k, False, np.uint8(255), closed, pad, a_buf, b_buf, ra_buf, rb_buf)  # erosion
     o = out.reshape(-1)
     c = closed.reshape(-1)
     for p in range(h * w):
@@ -172,9 +154,16 @@ def _darkness_table(out):  # pragma: no cover - compiled
 
 
 if _NUMBA:
+    import numba as _nb
+
+    from aerotact.jit import register as _register
+
+    # inlined where it is called (numba's IR): as a call, its loop no longer vectorises (3-5x slower)
+    _extreme_c = _register(_nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")(_extreme))
     _gray_c = _jit(_gray)
     _along_rows_c = _jit(_along_rows)
     _along_cols_c = _jit(_along_cols)
+    _square_c = _jit(_square)
     _darkness_c = _jit(_darkness)
     _blob_map_c = _jit(_blob_map)
     _darkness_table_c = _jit(_darkness_table)
