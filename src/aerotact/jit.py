@@ -26,9 +26,14 @@ AVAILABLE = _nb is not None
 _REGISTRY: list = []   # every dispatcher made here or handed to register()
 
 
-def njit(fn):
-    """``fn`` compiled as above, or None where numba is not available."""
-    return register(_nb.njit(cache=True, nogil=True, error_model="numpy")(fn)) if AVAILABLE else None
+def njit(fn, *, inline: bool = False):
+    """``fn`` compiled as above, or None where numba is not available. ``inline``: numba puts
+    its body into each compiled caller (its IR), for a small loop that the compiler vectorises
+    only where it sees the caller's arrays."""
+    if not AVAILABLE:
+        return None
+    options = {"inline": "always"} if inline else {}
+    return register(_nb.njit(cache=True, nogil=True, error_model="numpy", **options)(fn))
 
 
 def register(dispatcher):

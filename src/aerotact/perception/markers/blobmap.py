@@ -154,12 +154,8 @@ def _darkness_table(out):  # pragma: no cover - compiled
 
 
 if _NUMBA:
-    import numba as _nb
-
-    from aerotact.jit import register as _register
-
-    # inlined where it is called (numba's IR): as a call, its loop no longer vectorises (3-5x slower)
-    _extreme_c = _register(_nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")(_extreme))
+    # inlined where it is called: as a call, its loop no longer vectorises (3-5x slower)
+    _extreme_c = _jit(_extreme, inline=True)
     _gray_c = _jit(_gray)
     _along_rows_c = _jit(_along_rows)
     _along_cols_c = _jit(_along_cols)
