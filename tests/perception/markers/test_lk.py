@@ -72,6 +72,22 @@ def test_compiled_checks_equal_the_numpy_checks(truth, reference):
     assert rejected > 200  # the rejecting branches ran
 
 
+def test_small_sort_is_nps_order_nan_last():
+    rng = np.random.default_rng(7)
+    for trial in range(400):
+        n = int(rng.integers(0, 10))
+        a = rng.normal(0.0, 1.0, 10)
+        a[: n // 2] = np.round(a[: n // 2])  # ties, and -0.0 beside 0.0
+        if trial % 3 == 0:
+            a[rng.integers(0, 10, 2)] = np.nan
+        if trial % 5 == 0:
+            a[rng.integers(0, 10)] = -0.0
+        b = a.copy()
+        lkmod._sort_small(b, n)
+        np.testing.assert_array_equal(b[:n], np.sort(a[:n]))
+        np.testing.assert_array_equal(b[n:], a[n:])  # the rest untouched
+
+
 def test_unknown_lk_is_refused_by_name(reference):
     with pytest.raises(ValueError, match="lk='cuda'.*allowed"):
         MarkerTracker(reference, lk="cuda")

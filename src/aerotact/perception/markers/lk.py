@@ -223,6 +223,19 @@ def _frame_range(frame):  # pragma: no cover - compiled
     return hi, lo
 
 
+def _sort_small(a, n):  # pragma: no cover - compiled
+    """``a[:n]`` sorted in place, ascending, NaN last (np.sort's order), by insertion: the grid
+    neighbours of a marker are a handful."""
+    for i in range(1, n):
+        v = a[i]
+        j = i - 1
+        # a[j] goes right of v when larger, or when it is NaN and v is not
+        while j >= 0 and (a[j] > v or (a[j] != a[j] and v == v)):
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
 def _track_checks(bmap, pos, status, ref, prev, edge, dark_floor, nbr_idx, nbr_mask, jump2_max, disp, ok):  # pragma: no cover
     """The tracker's per-point checks in one pass (``MarkerTracker._checks_numpy`` is the
     reference, operation for operation): a point fails when LK failed, it is within ``edge``
@@ -256,12 +269,13 @@ def _track_checks(bmap, pos, status, ref, prev, edge, dark_floor, nbr_idx, nbr_m
                 by[c] = disp[nbr_idx[i, j], 1]
                 c += 1
         if c >= 2:
-            sx = np.sort(bx[:c])
-            sy = np.sort(by[:c])
+            # the medians of np.sort's order, sorted in place (no new arrays per point)
+            _sort_small(bx, c)
+            _sort_small(by, c)
             lo = (c - 1) // 2
             hi = c // 2
-            ex = disp[i, 0] - 0.5 * (sx[lo] + sx[hi])
-            ey = disp[i, 1] - 0.5 * (sy[lo] + sy[hi])
+            ex = disp[i, 0] - 0.5 * (bx[lo] + bx[hi])
+            ey = disp[i, 1] - 0.5 * (by[lo] + by[hi])
             jump[i] = ex * ex + ey * ey > jump2_max
     for i in range(n):
         if jump[i]:
@@ -285,6 +299,7 @@ if AVAILABLE:
     _templates = _jit(_templates)
     _track = _jit(_track)
     frame_range = _jit(_frame_range)
+    _sort_small = _jit(_sort_small)
     darkness_map = _jit(_darkness_map)
     track_checks = _jit(_track_checks)
 else:  # pragma: no cover
