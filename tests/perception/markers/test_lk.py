@@ -3,6 +3,8 @@ against OpenCV's LK and the tracker's NumPy checks."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -70,6 +72,47 @@ def test_compiled_checks_equal_the_numpy_checks(truth, reference):
             np.testing.assert_array_equal(d1, d2)
             rejected += int((~ok1).sum())
     assert rejected > 200  # the rejecting branches ran
+
+
+def _mismatch_reference(img, x0, y0, win, tmpl, gx, gy):
+    """The Gauss-Newton step's sums as documented, in Python floats: rows interpolated first,
+    then columns (reads reflected about the edge); per gradient four partial sums, the columns
+    u = 0, 1, 2, 3 mod 4 of each row's first multiple of 4 and the rest on the first."""
+    h, w = img.shape
+    ix, iy = math.floor(x0), math.floor(y0)
+    a, b = x0 - ix, y0 - iy
+
+    def at(i, n):
+        i = -i if i < 0 else i
+        return 2 * n - 2 - i if i >= n else i
+
+    rows = [[(1.0 - a) * float(img[at(iy + v, h), at(ix + u, w)]) + a * float(img[at(iy + v, h), at(ix + u + 1, w)])
+             for u in range(win)] for v in range(win + 1)]
+    w4 = win - win % 4
+    sx, sy = [0.0] * 4, [0.0] * 4
+    for v in range(win):
+        for u in range(win):
+            d = (1.0 - b) * rows[v][u] + b * rows[v + 1][u] - float(tmpl[v, u])
+            lane = u % 4 if u < w4 else 0
+            sx[lane] += d * float(gx[v, u])
+            sy[lane] += d * float(gy[v, u])
+    return (sx[0] + sx[1]) + (sx[2] + sx[3]), (sy[0] + sy[1]) + (sy[2] + sy[3])
+
+
+def test_compiled_mismatch_sums_in_the_documented_order():
+    """Bit for bit, inside the image and across its reflected border (no fused multiply-add, no
+    reordered sums: the same positions on every machine)."""
+    rng = np.random.default_rng(11)
+    img = rng.integers(0, 256, (60, 80), dtype=np.uint8)
+    inside = 0
+    for trial in range(80):
+        win = int(rng.choice([5, 7, 21]))
+        tmpl, gx, gy = (rng.normal(0.0, s, (win, win)) for s in (50.0, 5.0, 5.0))
+        x0, y0 = rng.uniform(-win, 80.0), rng.uniform(-win, 60.0)
+        got = lkmod._mismatch(img, x0, y0, win, tmpl, gx, gy, np.empty((win + 1, win)))
+        assert got == _mismatch_reference(img, x0, y0, win, tmpl, gx, gy), (trial, x0, y0, win)
+        inside += 0 <= x0 < 79 - win and 0 <= y0 < 59 - win
+    assert 10 < inside < 70  # both branches ran
 
 
 def test_small_sort_is_nps_order_nan_last():

@@ -119,9 +119,11 @@ def _mismatch(img, x0, y0, win, tmpl, gx, gy, rows):  # pragma: no cover - compi
     b0 = 1.0 - b
     if ix >= 0 and iy >= 0 and ix + win < w and iy + win < h:
         for v in range(win + 1):
-            r = iy + v
+            # (through row views: the loops index from 0, which the compiler vectorises)
+            seg = img[iy + v, ix:ix + win + 1]
+            out = rows[v]
             for u in range(win):
-                rows[v, u] = a0 * img[r, ix + u] + a * img[r, ix + u + 1]
+                out[u] = a0 * seg[u] + a * seg[u + 1]
     else:
         for v in range(win + 1):
             r = _reflect(iy + v, h)
@@ -138,23 +140,24 @@ def _mismatch(img, x0, y0, win, tmpl, gx, gy, rows):  # pragma: no cover - compi
     t2 = 0.0
     w4 = win - (win & 3)
     for v in range(win):
+        top, bot, tv, xv, yv = rows[v], rows[v + 1], tmpl[v], gx[v], gy[v]  # (row views, as above)
         for u in range(0, w4, 4):
-            d0 = b0 * rows[v, u] + b * rows[v + 1, u] - tmpl[v, u]
-            d1 = b0 * rows[v, u + 1] + b * rows[v + 1, u + 1] - tmpl[v, u + 1]
-            d2 = b0 * rows[v, u + 2] + b * rows[v + 1, u + 2] - tmpl[v, u + 2]
-            d3 = b0 * rows[v, u + 3] + b * rows[v + 1, u + 3] - tmpl[v, u + 3]
-            p1 += d0 * gx[v, u]
-            q1 += d1 * gx[v, u + 1]
-            r1 += d2 * gx[v, u + 2]
-            t1 += d3 * gx[v, u + 3]
-            p2 += d0 * gy[v, u]
-            q2 += d1 * gy[v, u + 1]
-            r2 += d2 * gy[v, u + 2]
-            t2 += d3 * gy[v, u + 3]
+            d0 = b0 * top[u] + b * bot[u] - tv[u]
+            d1 = b0 * top[u + 1] + b * bot[u + 1] - tv[u + 1]
+            d2 = b0 * top[u + 2] + b * bot[u + 2] - tv[u + 2]
+            d3 = b0 * top[u + 3] + b * bot[u + 3] - tv[u + 3]
+            p1 += d0 * xv[u]
+            q1 += d1 * xv[u + 1]
+            r1 += d2 * xv[u + 2]
+            t1 += d3 * xv[u + 3]
+            p2 += d0 * yv[u]
+            q2 += d1 * yv[u + 1]
+            r2 += d2 * yv[u + 2]
+            t2 += d3 * yv[u + 3]
         for u in range(w4, win):
-            d0 = b0 * rows[v, u] + b * rows[v + 1, u] - tmpl[v, u]
-            p1 += d0 * gx[v, u]
-            p2 += d0 * gy[v, u]
+            d0 = b0 * top[u] + b * bot[u] - tv[u]
+            p1 += d0 * xv[u]
+            p2 += d0 * yv[u]
     return (p1 + q1) + (r1 + t1), (p2 + q2) + (r2 + t2)
 
 
