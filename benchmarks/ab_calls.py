@@ -42,6 +42,7 @@ CALLS = {
     "hybrid": ("aerotact.control.hybrid", "HybridController", "update", ("attr", "compiled", False)),
     "state_predict": ("aerotact.estimation.state", "StateEstimator", "predict", ("attr", "compiled", False)),
     "fusion_ft": ("aerotact.estimation.fusion", "ContactForceFilter", "update_ft", ("attr", "compiled", False)),
+    "stack_pushes": ("aerotact.onboard.stack", "OnboardStack", "_normal_pushes", ("attr", "compiled", False)),
 }
 
 

@@ -362,6 +362,12 @@ class ContactForceFilter:
         """Estimated tactile offset of the present contact, E [N] (zeros without that state)."""
         return self.kf.x[self._i_tac].copy() if self._i_tac is not None else np.zeros(3)
 
+    @property
+    def bias_index(self) -> tuple[int, int]:
+        """Where the F/T bias and the tactile offset start in the state ``kf.x`` (3 entries each),
+        -1 for a state the filter does not have."""
+        return (-1 if self._i_ft is None else self._i_ft.start, -1 if self._i_tac is None else self._i_tac.start)
+
     def bias_pushes(self, n_E: np.ndarray) -> tuple[float, float]:
         """The F/T bias and the tactile offset as pushes along the unit normal ``n_E`` (E):
         ``-b . n`` [N] each (0 without the state); the numbers ``-float(bias_ft @ n_E)`` and

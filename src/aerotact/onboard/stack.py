@@ -30,6 +30,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from aerotact import jit
 from aerotact.control.dynamics import RigidBodyModel
 from aerotact.control.force import ForceLaw
 from aerotact.control.geometric import GeometricController
@@ -126,6 +127,7 @@ class OnboardStack:
         self.R_B_E = vehicle.R_B_E
         self.plan = plan
         self.n_W = None if plan is None else plan.n_W
+        self._n_W_c = None if plan is None else np.ascontiguousarray(plan.n_W, dtype=float)  # (the kernel's)
         # state estimate: mocap + IMU (or the autopilot's)
         self.estimator = StateEstimator(c.estimator, self.dt, c.estimator.mocap_pos_noise_m, c.gravity_m_s2,
                                         start.state)
@@ -173,6 +175,9 @@ class OnboardStack:
         self.F_tac_E = _NAN3
         self.telemetry: Telemetry | None = None
         self.missing = {"imu": 0, "ft": 0, "autopilot": 0}
+        # the tick's normal and pushes by one compiled call where numba loads; False: NumPy's
+        # products in Python (the reference, the same numbers)
+        self.compiled = _normal_pushes_c is not None
 
     @staticmethod
     def _push_mission(c: OnboardConfig, vehicle: VehicleModel, start: PlantStart, plan: MissionPlan) -> PushMission:
@@ -244,7 +249,7 @@ class OnboardStack:
         # state estimate
         xs = self._state(t, imu)
         frames: tuple[TactileResult, ...] = ()
-        n_E = None if self.n_W is None else (xs.R @ self.R_B_E).T @ self.n_W
+        n_E = biases = None
         in_contact = False
         push_used = 0.0
         if self.plan is not None:
@@ -252,8 +257,7 @@ class OnboardStack:
             # the fused estimate and each source's push, once a tick (the supervisor, the
             # controller and the telemetry read the same numbers)
             F_fused = self.fusion.estimate()
-            pushes = {"ft": -float(self.F_ft_E @ n_E), "tactile": -float(self.F_tac_E @ n_E),
-                      "fused": -float(F_fused @ n_E)}
+            n_E, pushes, biases = self._normal_pushes(xs.R)
             # the supervisor checks every stream and may degrade the force source
             sup = self._supervise(t, imu, n_E, pushes)
             source = sup.source
@@ -284,8 +288,23 @@ class OnboardStack:
         res = self.control.update(xs, sp, push_used if math.isfinite(push_used) else 0.0)
         self._applied_force_B = res.wrench[:3]
         self._stepped = True
-        self.telemetry = self._telemetry(t, xs, sp, n_E, push_used, res, frames, F_fused, pushes)
+        self.telemetry = self._telemetry(t, xs, sp, biases, push_used, res, frames, F_fused, pushes)
         return self._command(t, sp, res)
+
+    def _normal_pushes(self, R: np.ndarray) -> tuple[np.ndarray, dict[str, float], tuple[float, float]]:
+        """The wall's normal in E at the attitude ``R`` (``R_W_B``), ``n_E = (R R_B_E)^T n_W``,
+        and along it each force source's push ``-F . n_E`` (``{"ft", "tactile", "fused"}``) and
+        the fusion's two biases as pushes (F/T, tactile) [N]: NumPy's products, by one compiled
+        call where numba loads (the same numbers: tests/onboard/test_stack_kernels.py)."""
+        fu = self.fusion
+        i_ft, i_tac = fu.bias_index
+        if _normal_pushes_c is not None and self.compiled:
+            fn, n_W = _normal_pushes_c, self._n_W_c
+        else:
+            fn, n_W = _normal_pushes, self.n_W
+        n_E, p_ft, p_tac, p_fused, b_ft, b_tac = fn(R, self.R_B_E, n_W, self.F_ft_E, self.F_tac_E, fu.kf.x, i_ft,
+                                                    i_tac)
+        return n_E, {"ft": p_ft, "tactile": p_tac, "fused": p_fused}, (b_ft, b_tac)
 
     def _supervise(self, t: float, imu: ImuSample | None, n_E: np.ndarray | None,
                    pushes: dict[str, float] | None) -> Supervisor:
@@ -373,13 +392,13 @@ class OnboardStack:
             return WrenchCommand(t, self.control.tau_prime.copy())
         return AttitudeThrustCommand(t, sp.R.copy(), sp.omega.copy(), self.control.tau_prime[:3].copy())
 
-    def _telemetry(self, t, xs, sp, n_E, push_used, res, frames, F_fused, pushes) -> Telemetry:
+    def _telemetry(self, t, xs, sp, biases, push_used, res, frames, F_fused, pushes) -> Telemetry:
         m, ctl = self.mission, self.control
         if self.fusion is not None:
             # pushes along the normal (this tick's, see step); a source with nothing yet (NaN)
             # reads NaN
             push_ft, push_tac, push_fused = pushes["ft"], pushes["tactile"], pushes["fused"]
-            bias_ft, bias_tac = self.fusion.bias_pushes(n_E)
+            bias_ft, bias_tac = biases
             in_contact, touching = self.tactile.in_contact, self.tactile.touching
         else:
             F_fused, push_ft, push_tac, push_fused, bias_ft, bias_tac = _NAN3, math.nan, math.nan, math.nan, 0.0, 0.0
@@ -430,3 +449,29 @@ class OnboardStack:
             "residual_peak_n": self.supervisor.residual_peak_n,
         })
         return info
+
+
+def _normal_pushes(R, R_B_E, n_W, F_ft, F_tac, x, i_ft, i_tac):
+    """:meth:`OnboardStack._normal_pushes`' numbers: ``n_E`` (3,), the pushes of the F/T, the
+    tactile and the fused forces (``x[:3]``), and of the fusion's biases ``x[i:i + 3]`` (zeros
+    where ``i`` < 0), as NumPy's products give them (the reference of the compiled call)."""
+    n_E = (R @ R_B_E).T @ n_W
+    z = np.zeros(3)
+    b_ft = x[i_ft:i_ft + 3] if i_ft >= 0 else z
+    b_tac = x[i_tac:i_tac + 3] if i_tac >= 0 else z
+    return (n_E, -float(F_ft @ n_E), -float(F_tac @ n_E), -float(x[:3] @ n_E), -float(b_ft @ n_E),
+            -float(b_tac @ n_E))
+
+
+def _normal_pushes_kernel(R, R_B_E, n_W, F_ft, F_tac, x, i_ft, i_tac):  # pragma: no cover - compiled
+    """:func:`_normal_pushes` compiled (numba's ``np.dot`` makes NumPy's BLAS calls: the same sums;
+    ``n_W^T M`` is the ``M^T n_W`` of NumPy's transposed view, without a strided argument)."""
+    n_E = np.dot(n_W, np.dot(R, R_B_E))
+    z = np.zeros(3)
+    b_ft = x[i_ft:i_ft + 3] if i_ft >= 0 else z
+    b_tac = x[i_tac:i_tac + 3] if i_tac >= 0 else z
+    return (n_E, -np.dot(F_ft, n_E), -np.dot(F_tac, n_E), -np.dot(x[:3], n_E), -np.dot(b_ft, n_E),
+            -np.dot(b_tac, n_E))
+
+
+_normal_pushes_c = jit.njit(_normal_pushes_kernel)
