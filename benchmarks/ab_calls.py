@@ -43,6 +43,7 @@ CALLS = {
     "state_predict": ("aerotact.estimation.state", "StateEstimator", "predict", ("attr", "compiled", False)),
     "fusion_ft": ("aerotact.estimation.fusion", "ContactForceFilter", "update_ft", ("attr", "compiled", False)),
     "stack_pushes": ("aerotact.onboard.stack", "OnboardStack", "_normal_pushes", ("attr", "compiled", False)),
+    "mocap_capture": ("aerotact.sensors.mocap", "MotionCapture", "capture_pose", ("attr", "compiled", False)),
 }
 
 

@@ -13,9 +13,10 @@ import math
 import numpy as np
 from pydantic import Field
 
+from aerotact import jit
 from aerotact.clock import Clock
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3_xyz
+from aerotact.so3 import expm_so3_xyz, quat_to_R
 from aerotact.types import MocapSample, VehicleState
 
 __all__ = ["MocapConfig", "MotionCapture"]
@@ -57,18 +58,40 @@ class MotionCapture:
         # in order), without the per-call cost. The generator belongs to this sensor.
         self._scales = [self._sig_p] * 3 * (self._sig_p > 0) + [self._sig_r] * 3 * (self._sig_r > 0)
         self._noise: list[list[float]] = []
+        self._noise_a = np.zeros((1, 6))  # the same block as an array (the compiled capture's)
         self._k = 0
+        # capture_pose by one compiled call where numba loads; False: through capture
+        self.compiled = _pose_c is not None
 
     _BLOCK = 256  # captures of noise drawn at once
+
+    def _next_noise(self) -> int:
+        """This capture's row of the noise block (a new block when it is used up)."""
+        k = self._k
+        if k == len(self._noise):
+            block = self._rng.normal(0.0, self._scales, (self._BLOCK, len(self._scales)))
+            self._noise, self._noise_a = block.tolist(), block
+            k = 0
+        self._k = k + 1
+        return k
+
+    def capture_pose(self, t: float, p: np.ndarray, q: np.ndarray) -> None:
+        """:meth:`capture` of the true pose given as the CoM position ``p`` (3,) [m] and the body's
+        unit quaternion ``q`` (w, x, y, z) at time ``t`` [s], views that are only read (e.g.
+        ``World.pose_views``): the same sample, without the whole true state. One compiled call
+        where numba loads: ``so3.quat_to_R``'s products, the noise's sums and the rotation
+        ``R exp([n]_x)`` as NumPy's product (the same numbers; tests/sensors/test_mocap.py)."""
+        if _pose_c is None or not self.compiled:
+            self.capture(VehicleState(t, np.array(p, dtype=float), quat_to_R(q), _ZERO3, _ZERO3))
+            return
+        k = self._next_noise() if self._scales else 0
+        p_m, R_m = _pose_c(p, q, self._noise_a, k, self._sig_p > 0, self._sig_r > 0)
+        self._queue.append(MocapSample(t, t + self.latency_s, p_m, R_m))
 
     def capture(self, truth: VehicleState) -> None:
         """Take a pose from the true state now; it becomes available after the latency."""
         if self._scales:
-            k = self._k
-            if k == len(self._noise):
-                self._noise = self._rng.normal(0.0, self._scales, (self._BLOCK, len(self._scales))).tolist()
-                k = 0
-            self._k = k + 1
+            k = self._next_noise()  # (first: it may draw a new block)
             n = self._noise[k]
         if self._sig_p > 0:
             # p + noise per axis in Python floats (the array sum's additions)
@@ -100,3 +123,35 @@ class MotionCapture:
         """The newest sample available at time ``t`` (older ones are dropped), or None."""
         got = self.available(t)
         return got[-1] if got else None
+
+
+_ZERO3 = np.zeros(3)
+
+
+def _pose(p, q, noise, k, noisy_p, noisy_r):  # pragma: no cover - compiled
+    """:meth:`MotionCapture.capture_pose`'s numbers: ``R = quat_to_R(q)`` (its products in its
+    order), ``p + n_p`` per axis and ``R @ expm_so3_xyz(n_r)`` (NumPy's product: numba's
+    ``np.dot`` makes the same BLAS call) with the noise row ``noise[k]`` (position first, where
+    each is drawn). Returns new (p (3,), R (3, 3)) arrays."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    p_m = np.empty(3)
+    for i in range(3):
+        p_m[i] = p[i] + noise[k, i] if noisy_p else p[i]
+    if not noisy_r:
+        return p_m, R
+    j = 3 if noisy_p else 0
+    return p_m, np.dot(R, _expm_xyz_c(noise[k, j], noise[k, j + 1], noise[k, j + 2]))
+
+
+_expm_xyz_c = jit.njit(expm_so3_xyz)
+_pose_c = jit.njit(_pose) if _expm_xyz_c is not None else None

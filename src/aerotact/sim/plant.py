@@ -222,7 +222,7 @@ class SimPlant:
         w = self.world
         out: list[Message] = []
         if k % self._mocap_div == 0:
-            self.mocap.capture(w.vehicle_state())
+            self.mocap.capture_pose(*w.pose_views())
         if self.camera is not None:
             if k % self._camera_div == 0:
                 capture_tactile(w, self.camera)

@@ -79,6 +79,7 @@ class World:
         f, t = self._ft_force_adr, self._ft_torque_adr
         self._ft_force_view = self._sensordata[f : f + 3]
         self._ft_torque_view = self._sensordata[t : t + 3]
+        self._pos_view, self._quat_view = self.data.qpos[0:3], self.data.qpos[3:7]
         self._vel6 = np.zeros(6)
         self._surface: WallSurface | None = None
         if spawn_R is not None:
@@ -170,6 +171,12 @@ class World:
             v=d.qvel[0:3].copy(),
             omega=d.qvel[3:6].copy(),
         )
+
+    def pose_views(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """The true pose as (time [s], CoM position in W (3,) [m], the body's unit quaternion
+        (w, x, y, z) (4,)): views of MuJoCo's state, not copied, valid until the next step, for a
+        reader that only reads them (the motion capture, at its rate)."""
+        return float(self.data.time), self._pos_view, self._quat_view
 
     def position_and_tilt_cos(self) -> tuple[np.ndarray, float]:
         """CoM position [m] and cos of the tilt (body z against world z), cheaply."""

@@ -549,6 +549,35 @@ def test_mocap_noise_drawn_in_blocks_equals_one_draw_per_capture(noise):
         assert got.p.tobytes() == p.tobytes() and got.R.tobytes() == R.tobytes()
 
 
+@pytest.mark.parametrize("noise", [{}, {"pos_noise_m": 0.0}, {"att_noise_deg": 0.0},
+                                   {"pos_noise_m": 0.0, "att_noise_deg": 0.0}])
+@pytest.mark.parametrize("compiled", [True, False])
+def test_mocap_pose_capture_equals_the_capture_of_the_state(noise, compiled):
+    """capture_pose (MuJoCo's position and quaternion) against capture (the true state built from
+    them, as World.vehicle_state builds it), bit for bit, across noise blocks."""
+    from aerotact.clock import Clock
+    from aerotact.sensors import mocap as mocap_mod
+    from aerotact.sensors.mocap import MocapConfig, MotionCapture
+    from aerotact.so3 import quat_to_R
+    from aerotact.types import VehicleState
+
+    if compiled and mocap_mod._pose_c is None:
+        pytest.skip("numba does not load")
+    cfg = MocapConfig(**noise)
+    a, b = (MotionCapture(cfg, Clock(1200), np.random.default_rng(5)) for _ in range(2))
+    a.compiled = compiled
+    rng = np.random.default_rng(6)
+    for k in range(MotionCapture._BLOCK * 2 + 7):
+        qpos = rng.normal(size=7)
+        qpos[3:7] /= np.linalg.norm(qpos[3:7])
+        t = k / 240
+        a.capture_pose(t, qpos[0:3], qpos[3:7])
+        b.capture(VehicleState(t, qpos[0:3].copy(), quat_to_R(qpos[3:7]), np.zeros(3), np.zeros(3)))
+        got, want = a.available(1e9)[0], b.available(1e9)[0]
+        assert (got.t_capture, got.t_available) == (want.t_capture, want.t_available)
+        assert got.p.tobytes() == want.p.tobytes() and got.R.tobytes() == want.R.tobytes(), k
+
+
 def test_imu_noise_drawn_in_blocks_equals_one_draw_per_reading():
     from aerotact.sensors.imu import Imu, ImuConfig
     from aerotact.types import ImuSample
