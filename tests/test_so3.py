@@ -1,4 +1,5 @@
-"""``so3.R_to_quat`` on Python floats gives the bits of the NumPy-element formulation it replaced."""
+"""``so3.R_to_quat`` on Python floats gives the bits of the NumPy-element formulation it replaced;
+``so3.quat_to_R_c`` (compiled) gives ``quat_to_R``'s."""
 
 from __future__ import annotations
 
@@ -54,3 +55,15 @@ def test_round_trip_and_input_forms():
     assert R_to_quat(R.tolist()).tobytes() == q.tobytes()  # nested lists, as floats
     with pytest.raises(ValueError):
         R_to_quat(np.eye(4))
+
+
+def test_compiled_quaternion_rotation_is_quat_to_r_bit_for_bit():
+    from aerotact.so3 import quat_to_R_c
+
+    if quat_to_R_c is None:
+        pytest.skip("numba does not load")
+    rng = np.random.default_rng(8)
+    for _ in range(500):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        assert quat_to_R_c(*q.tolist()).tobytes() == quat_to_R(q).tobytes()

@@ -1,5 +1,6 @@
-"""Rotation helpers (NumPy only). Quaternions are (w, x, y, z) as MuJoCo stores them;
-Euler angles are roll-pitch-yaw with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX)."""
+"""Rotation helpers (NumPy; ``quat_to_R_c`` compiled for the per-tick kernels). Quaternions are
+(w, x, y, z) as MuJoCo stores them; Euler angles are roll-pitch-yaw with
+``R = Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import math
 
 import numpy as np
 
+from aerotact import jit
 from aerotact.smallvec import floats, norm
 
 __all__ = [
@@ -14,6 +16,7 @@ __all__ = [
     "hat",
     "vee",
     "quat_to_R",
+    "quat_to_R_c",
     "R_to_quat",
     "rpy_to_R",
     "R_to_rpy",
@@ -58,6 +61,26 @@ def quat_to_R(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def _quat_to_R_kernel(w, x, y, z):  # pragma: no cover - compiled
+    """:func:`quat_to_R` of the quaternion's four floats, for compiled callers (``quat_to_R_c``):
+    its products in its order, a new (3, 3) array."""
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+# numba's form (None where numba does not load), called from the compiled per-tick kernels
+quat_to_R_c = jit.njit(_quat_to_R_kernel)
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:

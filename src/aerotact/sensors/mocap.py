@@ -16,7 +16,7 @@ from pydantic import Field
 from aerotact import jit
 from aerotact.clock import Clock
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3_xyz, quat_to_R
+from aerotact.so3 import expm_so3_xyz, quat_to_R, quat_to_R_c
 from aerotact.types import MocapSample, VehicleState
 
 __all__ = ["MocapConfig", "MotionCapture"]
@@ -133,17 +133,7 @@ def _pose(p, q, noise, k, noisy_p, noisy_r):  # pragma: no cover - compiled
     order), ``p + n_p`` per axis and ``R @ expm_so3_xyz(n_r)`` (NumPy's product: numba's
     ``np.dot`` makes the same BLAS call) with the noise row ``noise[k]`` (position first, where
     each is drawn). Returns new (p (3,), R (3, 3)) arrays."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    R = np.empty((3, 3))
-    R[0, 0] = 1 - 2 * (y * y + z * z)
-    R[0, 1] = 2 * (x * y - w * z)
-    R[0, 2] = 2 * (x * z + w * y)
-    R[1, 0] = 2 * (x * y + w * z)
-    R[1, 1] = 1 - 2 * (x * x + z * z)
-    R[1, 2] = 2 * (y * z - w * x)
-    R[2, 0] = 2 * (x * z - w * y)
-    R[2, 1] = 2 * (y * z + w * x)
-    R[2, 2] = 1 - 2 * (x * x + y * y)
+    R = quat_to_R_c(q[0], q[1], q[2], q[3])
     p_m = np.empty(3)
     for i in range(3):
         p_m[i] = p[i] + noise[k, i] if noisy_p else p[i]
@@ -154,4 +144,4 @@ def _pose(p, q, noise, k, noisy_p, noisy_r):  # pragma: no cover - compiled
 
 
 _expm_xyz_c = jit.njit(expm_so3_xyz)
-_pose_c = jit.njit(_pose) if _expm_xyz_c is not None else None
+_pose_c = jit.njit(_pose) if _expm_xyz_c is not None and quat_to_R_c is not None else None

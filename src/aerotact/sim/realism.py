@@ -35,6 +35,7 @@ from aerotact import jit
 from aerotact.configbase import BlockConfig
 from aerotact.sim.aero import RotorAeroConfig, WallEffectConfig, rotor_drag_force
 from aerotact.sim.turbulence import DrydenConfig
+from aerotact.so3 import quat_to_R_c
 from aerotact.types import MocapSample
 from aerotact.vehicle.tolerances import ToleranceConfig
 
@@ -169,17 +170,7 @@ def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes,
             out[k, i] = v
             acc = v if k == 0 else acc + v  # NumPy's mean over axis 0: the rows added in order
         mean[i] = acc / n_steps
-    qw, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
-    R = np.empty((3, 3))  # so3.quat_to_R's products
-    R[0, 0] = 1 - 2 * (qy * qy + qz * qz)
-    R[0, 1] = 2 * (qx * qy - qw * qz)
-    R[0, 2] = 2 * (qx * qz + qw * qy)
-    R[1, 0] = 2 * (qx * qy + qw * qz)
-    R[1, 1] = 1 - 2 * (qx * qx + qz * qz)
-    R[1, 2] = 2 * (qy * qz - qw * qx)
-    R[2, 0] = 2 * (qx * qz - qw * qy)
-    R[2, 1] = 2 * (qy * qz + qw * qx)
-    R[2, 2] = 1 - 2 * (qx * qx + qy * qy)
+    R = quat_to_R_c(qpos[3], qpos[4], qpos[5], qpos[6])  # so3.quat_to_R's products
     v_rel = np.empty(3)
     for a in range(3):
         v_rel[a] = qvel[a] - (wind_mean[a] + (gust_axes[a, 0] * gust[0] + gust_axes[a, 1] * gust[1]
@@ -208,7 +199,7 @@ def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes,
 
 
 _quantise_c = jit.njit(_quantise)
-_period_c = jit.njit(_period)
+_period_c = jit.njit(_period) if quat_to_R_c is not None else None
 
 
 class PlantRealism:
