@@ -1,6 +1,6 @@
-"""Rotation helpers (NumPy; ``quat_to_R_c`` compiled for the per-tick kernels). Quaternions are
-(w, x, y, z) as MuJoCo stores them; Euler angles are roll-pitch-yaw with
-``R = Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX)."""
+"""Rotation helpers (NumPy; ``quat_to_R_c`` and ``expm_so3_xyz_c`` compiled for the per-tick
+kernels). Quaternions are (w, x, y, z) as MuJoCo stores them; Euler angles are roll-pitch-yaw
+with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ __all__ = [
     "R_to_rpy",
     "expm_so3",
     "expm_so3_xyz",
+    "expm_so3_xyz_c",
     "rotation_angle",
     "euler_rates_to_body",
 ]
@@ -155,6 +156,11 @@ def expm_so3_xyz(x: float, y: float, z: float) -> np.ndarray:
             [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)],
         ]
     )
+
+
+# numba's form (None where numba does not load), called from the compiled per-tick kernels:
+# the same bits (tests/app/bench/test_equivalence.py)
+expm_so3_xyz_c = jit.njit(expm_so3_xyz)
 
 
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:

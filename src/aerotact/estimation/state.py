@@ -22,7 +22,7 @@ from pydantic import Field
 
 from aerotact import jit
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3, expm_so3_xyz
+from aerotact.so3 import expm_so3, expm_so3_xyz, expm_so3_xyz_c
 from aerotact.types import ImuSample, MocapSample, VehicleState
 
 __all__ = ["EstimatorConfig", "StateEstimator"]
@@ -184,7 +184,7 @@ class StateEstimator:
 def _expm_times(R, x, y, z):  # pragma: no cover - compiled
     """``R exp([(x, y, z)]_x)``: ``so3.expm_so3_xyz`` compiled (the same bits), the product as
     sums in index order."""
-    E = _expm_so3_xyz_c(x, y, z)
+    E = expm_so3_xyz_c(x, y, z)
     R1 = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -228,7 +228,6 @@ def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     return p1, v1, _expm_times_c(R, gyro[0] * dt, gyro[1] * dt, gyro[2] * dt)
 
 
-_expm_so3_xyz_c = jit.njit(expm_so3_xyz)
-_expm_times_c = jit.njit(_expm_times) if _expm_so3_xyz_c is not None else None
+_expm_times_c = jit.njit(_expm_times)
 _propagate_c = jit.njit(_propagate) if _expm_times_c is not None else None
 _correct_c = jit.njit(_correct) if _expm_times_c is not None else None

@@ -16,7 +16,7 @@ from pydantic import Field
 from aerotact import jit
 from aerotact.clock import Clock
 from aerotact.configbase import BlockConfig
-from aerotact.so3 import expm_so3_xyz, quat_to_R, quat_to_R_c
+from aerotact.so3 import expm_so3_xyz, expm_so3_xyz_c, quat_to_R, quat_to_R_c
 from aerotact.types import MocapSample, VehicleState
 
 __all__ = ["MocapConfig", "MotionCapture"]
@@ -80,7 +80,7 @@ class MotionCapture:
         unit quaternion ``q`` (w, x, y, z) at time ``t`` [s], views that are only read (e.g.
         ``World.pose_views``): the same sample, without the whole true state. One compiled call
         where numba loads: ``so3.quat_to_R``'s products, the noise's sums and the rotation
-        ``R exp([n]_x)`` as NumPy's product (the same numbers; tests/sensors/test_mocap.py)."""
+        ``R exp([n]_x)`` as NumPy's product (the same numbers; tests/app/bench/test_equivalence.py)."""
         if _pose_c is None or not self.compiled:
             self.capture(VehicleState(t, np.array(p, dtype=float), quat_to_R(q), _ZERO3, _ZERO3))
             return
@@ -140,8 +140,7 @@ def _pose(p, q, noise, k, noisy_p, noisy_r):  # pragma: no cover - compiled
     if not noisy_r:
         return p_m, R
     j = 3 if noisy_p else 0
-    return p_m, np.dot(R, _expm_xyz_c(noise[k, j], noise[k, j + 1], noise[k, j + 2]))
+    return p_m, np.dot(R, expm_so3_xyz_c(noise[k, j], noise[k, j + 1], noise[k, j + 2]))
 
 
-_expm_xyz_c = jit.njit(expm_so3_xyz)
-_pose_c = jit.njit(_pose) if _expm_xyz_c is not None and quat_to_R_c is not None else None
+_pose_c = jit.njit(_pose)

@@ -199,7 +199,7 @@ def _period(profile, k_f_factor, frac, x, sag, qpos, qvel, wind_mean, gust_axes,
 
 
 _quantise_c = jit.njit(_quantise)
-_period_c = jit.njit(_period) if quat_to_R_c is not None else None
+_period_c = jit.njit(_period)
 
 
 class PlantRealism:

@@ -685,8 +685,7 @@ def test_compiled_agreement_window_means_equal_numpys_bit_for_bit():
 
 
 def test_compiled_rotation_exponential_is_so3s_bit_for_bit():
-    from aerotact.estimation.state import _expm_so3_xyz_c
-    from aerotact.so3 import expm_so3_xyz
+    from aerotact.so3 import expm_so3_xyz, expm_so3_xyz_c as _expm_so3_xyz_c
 
     if _expm_so3_xyz_c is None:
         pytest.skip("numba does not load here")
