@@ -44,6 +44,25 @@ def test_belief_reset_and_bad_input():
         b.update(-np.ones(C))
     with pytest.raises(ValueError, match="memory"):
         TemporalBelief(C, memory=0)
+    for bad in (np.zeros(C), np.r_[np.nan, np.ones(C - 1)], np.r_[np.inf, np.ones(C - 1)],
+                np.r_[-1e-300, np.ones(C - 1)], np.ones((2, C))):
+        with pytest.raises(ValueError, match="likelihood"):
+            b.update(bad)
+    q = np.r_[-0.0, np.ones(C - 1)] / (C - 1)
+    np.testing.assert_array_equal(TemporalBelief(C).update(np.r_[-0.0, np.ones(C - 1)]), q / q.sum())  # -0.0 is >= 0
+
+
+def test_belief_is_numpys_formula_bit_for_bit():
+    """The beliefs are the array expressions' ``p / sum p`` then ``(5 s + p) / sum``, bit for
+    bit, from float32 likelihoods (as the network gives them)."""
+    P = np.random.default_rng(3).dirichlet(np.ones(C) * 0.3, size=200).astype(np.float32)
+    b, s = TemporalBelief(C), None
+    for p in P:
+        q = p.astype(np.float64)
+        q = q / q.sum()
+        s = q if s is None else 5.0 * s + q
+        s = s / s.sum()
+        np.testing.assert_array_equal(b.update(p), s)
 
 
 @dataclass
@@ -58,6 +77,18 @@ def _p(cid, conf=0.9):
     p = np.full(C, (1 - conf) / (C - 1))
     p[cid] = conf
     return p
+
+
+def test_recognizer_contact_likelihood_is_the_clipped_float32_value():
+    """``p_contact`` is ``np.clip(1 - p_none, 0, 1)`` of the float32 likelihood, as a float: above
+    1 and below 0 (a network's rounding) clipped, values in between exact."""
+    rec = TextureRecognizer(_FakeModel())
+    for k, p_none in enumerate([0.0, 1.0, 0.3, 1e-8, 0.99999994, -1e-7, 1.0000001, 2.0]):
+        p = np.full(C, 0.1, np.float32)
+        p[0] = p_none
+        got = rec.update_probs(p, k / 30).p_contact
+        want = float(np.clip(1.0 - p[0], 0.0, 1.0))
+        assert type(got) is float and got == want, (p_none, got, want)
 
 
 def test_recognizer_belief_covers_contact_and_resets():

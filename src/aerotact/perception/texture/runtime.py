@@ -30,7 +30,7 @@ from aerotact.perception.texture.model import (
     check_frames,
     check_header,
 )
-from aerotact.types import TEXTURE_CLASSES
+from aerotact.types import TEXTURE_CLASSES, fast_init
 
 __all__ = ["OnnxTextureModel", "load_model", "onnx_sha256", "TemporalBelief", "TextureEstimate", "TextureRecognizer",
            "TextureWorker"]
@@ -158,6 +158,8 @@ class OnnxTextureModel(ReferencedInput):
     def predict_input(self, x: np.ndarray, batch_size: int = 64) -> np.ndarray:
         """Class likelihoods of preprocessed input (N, 3, h, w) float32 -> (N, C) float32."""
         out = [self.session.run(None, {"x": x[lo:lo + batch_size]})[0] for lo in range(0, len(x), batch_size)]
+        if len(out) == 1:  # one copy (onnxruntime's array is a view of its own buffer: not kept)
+            return np.array(out[0], dtype=np.float32)
         return np.concatenate(out).astype(np.float32)
 
 
@@ -218,7 +220,8 @@ class TemporalBelief:
         return -1 if self.s is None else int(np.argmax(self.s))
 
 
-@dataclass(frozen=True)
+@fast_init
+@dataclass(frozen=True, slots=True)
 class TextureEstimate:
     """The recogniser's output for one frame.
 
@@ -326,7 +329,10 @@ class TextureRecognizer:
         t = self._k / self.frame_rate_hz if t_s is None else float(t_s)
         self._k += 1
         p = np.asarray(p, np.float32)
-        p_contact = float(np.clip(1.0 - p[self.none_id], 0.0, 1.0))
+        # np.clip(1 - p_none, 0, 1) of the float32 value, in Python (np.clip's layers cost ~70 us
+        # cold at 30 Hz); a NaN stays NaN, as np.clip leaves it
+        c = float(1.0 - p[self.none_id])
+        p_contact = 0.0 if c < 0.0 else 1.0 if c > 1.0 else c
         was = self.detector.in_contact
         ev = self.detector.update(p_contact, t)
         if self.detector.in_contact:
@@ -345,7 +351,7 @@ class TextureRecognizer:
                 self._pending = []
             s = np.zeros(len(self.classes))
             s[self.none_id] = 1.0
-        tid = int(np.argmax(s))
+        tid = int(s.argmax())
         return TextureEstimate(t, p, s, self.classes[tid], tid, p_contact, self.detector.in_contact,
                                self.detector.lambda_, ev)
 
