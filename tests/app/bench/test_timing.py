@@ -85,3 +85,31 @@ def test_pinned_restores_affinity_and_rejects_foreign_cpus():
         with pinned(10_000):
             pass
     assert os.sched_getaffinity(0) == before
+
+
+def test_a_flight_that_loads_kernels_is_flown_again_not_counted():
+    """The first flight of a kind in a process pays numba's cache load (or a compile): a flight
+    during which kernels were added is flown again with the same seed, once, and noted."""
+    numba = pytest.importorskip("numba")
+    from aerotact import jit
+    from aerotact.app.bench.stages import BenchContext, timed_flights
+
+    def _twice(x):
+        return 2.0 * x
+
+    kernel = jit.register(numba.njit(_twice))  # (no cache: its first call compiles)
+    calls = []
+
+    def one(r):
+        calls.append(r)
+        kernel(float(r))
+        return r, 1.0, 1.0
+
+    ctx = BenchContext(repeat=2)
+    runs = timed_flights(ctx, "demo", "demo", one)
+    assert [r for r, _, _ in runs] == [0, 1] and calls == [0, 0, 1]
+    assert "flown again" in ctx.result["notes"]["demo_kernels"]
+    calls.clear()
+    ctx = BenchContext(repeat=3)
+    assert len(timed_flights(ctx, "demo", "demo", one)) == 3 and calls == [0, 1, 2]  # compiled already
+    assert "demo_kernels" not in ctx.result["notes"]

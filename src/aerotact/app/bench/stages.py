@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from aerotact import jit
 from aerotact.app.bench.fixtures import TEXTURE_SIZES, Fixtures
 from aerotact.app.bench.timing import Timing, pinned, time_call, time_side_by_side
 
@@ -285,22 +286,50 @@ def _flight_entry(rtfs, sims, walls, cpus=None, **extra) -> dict:
     return out
 
 
+def timed_flights(ctx: BenchContext, entry: str, label: str, fly_one: Callable[[int], tuple]) -> list[tuple]:
+    """``ctx.flight_repeat`` results of ``fly_one(r)``, r = 0, 1, ... A flight during which this
+    process compiled or loaded compiled kernels (``jit.compiled_since``: numba reads its cache at
+    a kernel's first call, and compiles where there is none) is flown again with the same ``r``
+    and not counted, once, with a note under ``entry + "_kernels"``: the first flight of a kind
+    in a process would otherwise time that stall (a tenth of a second to seconds) as the loop's
+    cost. Each result is ``(FlightResult, sim_s, cpu_s)``."""
+    out: list[tuple] = []
+    retried = False
+    r = 0
+    while len(out) < ctx.flight_repeat:
+        ctx.progress(f"flight {label} {r + 1}/{ctx.flight_repeat}")
+        before = jit.signature_counts()
+        got = fly_one(r)
+        added = jit.compiled_since(before)
+        if added and not retried:
+            retried = True
+            ctx.result["notes"][f"{entry}_kernels"] = (
+                f"flight {r + 1} compiled or loaded {sum(added.values())} kernels (numba); flown again, not counted")
+            continue
+        out.append(got)
+        r += 1
+    return out
+
+
 def bench_hover(fx: Fixtures, ctx: BenchContext) -> None:
     """Physics + control alone: the hover scenario (1200 Hz physics, 300 Hz control), one core."""
     from aerotact.config import build_config
     from aerotact.sim import fly
 
-    rtf, sim, wall, cpus = [], [], [], []
+    def one(r: int) -> tuple:
+        c0 = time.process_time()
+        res = fly("hover", build_config({"sim": {"duration_s": 20.0, "seed": r}}))
+        return res, 20.0, time.process_time() - c0
+
     with pinned(ctx.cpu):
-        for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight hover {r + 1}/{ctx.flight_repeat}")
-            c0 = time.process_time()
-            res = fly("hover", build_config({"sim": {"duration_s": 20.0, "seed": r}}))
-            cpus.append(time.process_time() - c0)
-            rtf.append(res.metrics["real_time_factor"])
-            sim.append(20.0)
-            wall.append(res.wall_s)
-    ctx.result["flights"]["hover"] = _flight_entry(rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1)
+        runs = timed_flights(ctx, "hover", "hover", one)
+    ctx.result["flights"]["hover"] = _flight_entry(*_columns(runs), cpu=ctx.cpu, threads=1)
+
+
+def _columns(runs: list[tuple]) -> tuple[list, list, list, list]:
+    """``timed_flights``' results as the RTF, sim s, wall s and CPU s of each flight."""
+    return ([res.metrics["real_time_factor"] for res, _, _ in runs], [sim for _, sim, _ in runs],
+            [res.wall_s for res, _, _ in runs], [cpu for _, _, cpu in runs])
 
 
 def _fly_push_once(fx: Fixtures, seed: int, texture_model: str = "", threaded: bool = False, lab: bool = False,
@@ -340,19 +369,17 @@ def bench_push_lab(fx: Fixtures, ctx: BenchContext) -> None:
 
 def _push(fx: Fixtures, ctx: BenchContext, entry: str, lab: bool = False) -> None:
     est = fx.push_estimator  # build before pinning: not part of the flight
-    rtf, sim, wall, cpus = [], [], [], []
+
+    def one(r: int) -> tuple:
+        res, sim_s = _fly_push_once(fx, seed=r, lab=lab)
+        return res, sim_s, res.metrics["cpu_s"]
+
     with pinned(ctx.cpu):
-        for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight {'push on the lab plant' if lab else 'push'} {r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r, lab=lab)
-            rtf.append(res.metrics["real_time_factor"])
-            sim.append(sim_s)
-            wall.append(res.wall_s)
-            cpus.append(res.metrics["cpu_s"])
+        runs = timed_flights(ctx, entry, "push on the lab plant" if lab else "push", one)
     extra = {"realism": "lab"} if lab else {}
     ctx.result["flights"][entry] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=ctx.cpu, threads=1, force_estimator=est.name, **extra,
-        mission_done=res.mission.get("phase") == "DONE")
+        *_columns(runs), cpu=ctx.cpu, threads=1, force_estimator=est.name, **extra,
+        mission_done=runs[-1][0].mission.get("phase") == "DONE")
 
 
 def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_cores: bool = False,
@@ -371,18 +398,16 @@ def _push_texture(fx: Fixtures, ctx: BenchContext, kind: str, entry: str, two_co
             ctx.result["notes"][entry] = f"skipped: needs two CPUs, this process may use {allowed}"
             return
         where = None if ctx.cpu is None or allowed is None else allowed[-2:]
-    rtf, sim, wall, cpus = [], [], [], []
+
+    def one(r: int) -> tuple:
+        res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]), threaded=two_cores, batch=batch)
+        return res, sim_s, res.metrics["cpu_s"]
+
     with pinned(where):
-        for r in range(ctx.flight_repeat):
-            ctx.progress(f"flight push with texture CNN ({kind}{', two cores' if two_cores else ''}) "
-                         f"{r + 1}/{ctx.flight_repeat}")
-            res, sim_s = _fly_push_once(fx, seed=r, texture_model=str(models[kind]), threaded=two_cores, batch=batch)
-            rtf.append(res.metrics["real_time_factor"])
-            sim.append(sim_s)
-            wall.append(res.wall_s)
-            cpus.append(res.metrics["cpu_s"])
+        runs = timed_flights(ctx, entry, f"push with texture CNN ({kind}{', two cores' if two_cores else ''})", one)
+    res = runs[-1][0]
     ctx.result["flights"][entry] = _flight_entry(
-        rtf, sim, wall, cpus, cpu=where, threads=1, force_estimator=est.name,
+        *_columns(runs), cpu=where, threads=1, force_estimator=est.name,
         texture_model=f"{kind}_120x160", texture_threaded=getattr(res.config.onboard.texture, "threaded", False),
         texture_batch=getattr(res.config.onboard.texture, "batch", 1), estimated=False)
 
