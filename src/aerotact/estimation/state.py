@@ -228,6 +228,6 @@ def _propagate(p, v, R, accel, gyro, g, dt):  # pragma: no cover - compiled
     return p1, v1, _expm_times_c(R, gyro[0] * dt, gyro[1] * dt, gyro[2] * dt)
 
 
-_expm_times_c = jit.njit(_expm_times)
-_propagate_c = jit.njit(_propagate) if _expm_times_c is not None else None
-_correct_c = jit.njit(_correct) if _expm_times_c is not None else None
+_expm_times_c = jit.njit(_expm_times)  # (jit.njit is None where numba does not load: so are these)
+_propagate_c = jit.njit(_propagate)
+_correct_c = jit.njit(_correct)

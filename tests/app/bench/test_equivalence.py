@@ -685,10 +685,10 @@ def test_compiled_agreement_window_means_equal_numpys_bit_for_bit():
 
 
 def test_compiled_rotation_exponential_is_so3s_bit_for_bit():
-    from aerotact.so3 import expm_so3_xyz, expm_so3_xyz_c as _expm_so3_xyz_c
+    from aerotact.so3 import expm_so3_xyz, expm_so3_xyz_c
 
-    if _expm_so3_xyz_c is None:
+    if expm_so3_xyz_c is None:
         pytest.skip("numba does not load here")
     rng = np.random.default_rng(4)
     for w in [np.zeros(3), np.full(3, 1e-10), *rng.normal(0, 1, (200, 3)), *rng.normal(0, 1e-6, (50, 3))]:
-        assert _expm_so3_xyz_c(*w.tolist()).tobytes() == expm_so3_xyz(*w.tolist()).tobytes()
+        assert expm_so3_xyz_c(*w.tolist()).tobytes() == expm_so3_xyz(*w.tolist()).tobytes()
