@@ -1,5 +1,6 @@
-"""run_metadata: its keys, and the git commit in a checkout, a changed one, outside one and
-without git (never an error, never a message)."""
+"""run_metadata: its keys, the CPU's model and vector features from /proc/cpuinfo (x86, ARM,
+none), and the git commit in a checkout, a changed one, outside one and without git (never an
+error, never a message)."""
 
 import shutil
 import subprocess
@@ -7,15 +8,43 @@ import subprocess
 import pytest
 
 from aerotact import __version__
-from aerotact.metadata import PACKAGES, _git_commit, run_metadata
+from aerotact.metadata import PACKAGES, _git_commit, cpu_info, run_metadata
 
 needs_git = pytest.mark.skipif(shutil.which("git") is None, reason="git not installed")
 
 
 def test_keys():
     m = run_metadata()
-    assert list(m) == ["python", "platform", "aerotact", *PACKAGES, "git_commit"]
+    assert list(m) == ["python", "platform", "aerotact", *PACKAGES, "git_commit", "cpu_model", "cpu_family_model",
+                       "cpu_simd"]
     assert m["aerotact"] == __version__ and m["numpy"] and m["python"].count(".") == 2
+
+
+_X86 = """processor\t: 0
+vendor_id\t: AuthenticAMD
+cpu family\t: 25
+model\t\t: 17
+model name\t: AMD EPYC 9R14
+flags\t\t: fpu sse4_2 avx fma avx2 avx512f avx512bw avx512_bf16 avx512_vnni
+
+processor\t: 1
+model name\t: another
+flags\t\t: fpu
+"""
+_ARM = """processor\t: 0
+BogoMIPS\t: 243.75
+Features\t: fp asimd evtstrm aes asimddp sve
+CPU implementer\t: 0x41
+"""
+
+
+def test_cpu_info_names_the_first_processor_and_its_vector_features():
+    assert cpu_info(_X86) == {"cpu_model": "AMD EPYC 9R14", "cpu_family_model": "25/17",
+                              "cpu_simd": "avx2 fma avx512f avx512bw avx512_vnni avx512_bf16"}
+    assert cpu_info(_ARM) == {"cpu_model": None, "cpu_family_model": None, "cpu_simd": "asimd asimddp sve"}
+    assert cpu_info("") == {"cpu_model": None, "cpu_family_model": None, "cpu_simd": None}
+    assert cpu_info(_X86.replace("avx2 avx512f avx512bw avx512_bf16 avx512_vnni", "")) == {
+        "cpu_model": "AMD EPYC 9R14", "cpu_family_model": "25/17", "cpu_simd": "fma"}
 
 
 def _git(repo, *args):

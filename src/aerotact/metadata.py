@@ -14,11 +14,18 @@ from pathlib import Path
 
 import aerotact
 
-__all__ = ["PACKAGES", "run_metadata"]
+__all__ = ["PACKAGES", "SIMD_FLAGS", "cpu_info", "run_metadata"]
 
 # The installed distributions (pip names) whose versions are recorded, besides aerotact.
 PACKAGES = ("numpy", "scipy", "mujoco", "torch", "torchvision", "onnxruntime", "opencv-python-headless",
             "scikit-learn", "h5py", "foxglove-sdk", "mcap", "jax")
+
+# The CPU features that change what the numerical code runs (and so its timings, and where a
+# kernel's sums are not exact, its results): x86's vector widths and int8/bf16 dot products,
+# ARM's. A trained model and an int8 graph's likelihoods can differ between CPUs without and
+# with AVX-512 or VNNI (docs/texture.md), so the records name them.
+SIMD_FLAGS = ("avx2", "fma", "avx512f", "avx512bw", "avx512_vnni", "avx_vnni", "avx512_bf16", "amx_int8",
+              "amx_bf16", "asimd", "asimddp", "sve", "sve2")
 
 
 def run_metadata() -> dict[str, str | None]:
@@ -42,6 +49,34 @@ def run_metadata() -> dict[str, str | None]:
         except md.PackageNotFoundError:
             out[pkg] = None
     out["git_commit"] = _git_commit(Path(aerotact.__file__).resolve().parent)
+    out.update(cpu_info())
+    return out
+
+
+def cpu_info(cpuinfo: str | None = None) -> dict[str, str | None]:
+    """The processor, from ``/proc/cpuinfo`` (or the text ``cpuinfo``): ``cpu_model`` (its
+    ``model name``; a virtual machine often hides the part, "AMD EPYC"), ``cpu_family_model``
+    (x86's ``family/model``, e.g. ``"25/1"`` for AMD Zen 3, ``"25/17"`` for Zen 4) and
+    ``cpu_simd`` (the :data:`SIMD_FLAGS` it has, space-separated, in that order). None where
+    the system does not say (not Linux)."""
+    out: dict[str, str | None] = {"cpu_model": None, "cpu_family_model": None, "cpu_simd": None}
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return out
+    first = cpuinfo.split("\n\n", 1)[0]  # the first processor's block (all cores alike here)
+    fields: dict[str, str] = {}
+    for line in first.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip(), value.strip())
+    out["cpu_model"] = fields.get("model name") or fields.get("Model") or None
+    if "cpu family" in fields and "model" in fields:
+        out["cpu_family_model"] = f"{fields['cpu family']}/{fields['model']}"
+    flags = (fields.get("flags") or fields.get("Features") or "").split()
+    if flags:
+        out["cpu_simd"] = " ".join(f for f in SIMD_FLAGS if f in flags)
     return out
 
 

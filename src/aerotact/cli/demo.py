@@ -52,8 +52,9 @@ class _Bars:
 
 
 def demo(
-    profile: str = typer.Option("quick", "--profile", help="quick (3.6 min on 2 quiet AVX-512 cores; longer on "
-                                "older CPUs, about twice that under load) | paper (the paper's sizes: hours)."),
+    profile: str = typer.Option("quick", "--profile", help="quick (3.6 min on 2 quiet AVX-512 cores, 6.7 "
+                                "on 2 AVX2-only ones; about twice that under load) | paper (the paper's sizes: "
+                                "hours)."),
     out: Optional[Path] = typer.Option(None, "--out", help="Report folder (default runs/demo-<timestamp>)."),
     force: bool = ForceOpt,
     cache: Path = typer.Option(Path("runs/cache"), "--cache", help="Cache of datasets and models (per profile)."),

@@ -5,7 +5,6 @@ the header saying which."""
 
 import platform
 import warnings
-from pathlib import Path
 
 import numpy as np
 import onnx
@@ -14,6 +13,7 @@ import torch
 from numpy.lib.stride_tricks import sliding_window_view
 from onnx import numpy_helper
 
+from aerotact.metadata import cpu_info
 from aerotact.perception.texture import TextureClassifier, build_resnet18, export_onnx, load_model
 from aerotact.perception.texture import export as ex
 from tests.perception.texture.synthetic import SyntheticFrames
@@ -25,11 +25,8 @@ def _int8_sums_exact() -> bool:
     in pairs in 16 bits with saturation, where the stem's rewrite may change the result."""
     if platform.machine().lower() in ("aarch64", "arm64"):
         return True
-    try:
-        flags = Path("/proc/cpuinfo").read_text().split()
-    except OSError:
-        return False
-    return "avx512_vnni" in flags or "avx_vnni" in flags
+    simd = (cpu_info()["cpu_simd"] or "").split()
+    return "avx512_vnni" in simd or "avx_vnni" in simd
 
 
 @pytest.fixture(scope="module", params=[(32, 40), (33, 41)], ids=["even", "odd"])

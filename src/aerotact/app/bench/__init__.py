@@ -101,8 +101,9 @@ def shared_libpython() -> bool | None:
 
 
 def machine_info(cpu: int | None) -> dict:
-    """What ran the benchmark: :func:`aerotact.metadata.run_metadata` (versions, commit) and
-    the processor, CPU model and count, the single-core CPU, affinity and load."""
+    """What ran the benchmark: :func:`aerotact.metadata.run_metadata` (versions, commit, the CPU
+    model and its vector features) and the processor, CPU count, the single-core CPU, affinity
+    and load."""
     info: dict = {
         **run_metadata(),
         "processor": platform.processor() or platform.machine(),
@@ -113,13 +114,6 @@ def machine_info(cpu: int | None) -> dict:
         # through libpython.so (a plain source build): timings compare on the same kind
         "python_shared_libpython": shared_libpython(),
     }
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                info["cpu_model"] = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     if hasattr(os, "sched_getaffinity"):
         info["affinity"] = sorted(os.sched_getaffinity(0))
     if hasattr(os, "getloadavg"):
