@@ -333,3 +333,21 @@ def test_track_folder_json_and_out(tmp_path):
     r = runner.invoke(app, ["track", str(tmp_path / "nope.avi")])
     assert r.exit_code == 2 and "neither a folder" in r.output
 
+
+
+def test_a_python_warning_is_one_line_on_stderr():
+    import io
+
+    from aerotact.cli.common import show_warning
+
+    buf = io.StringIO()
+    show_warning(UserWarning("the plain graph\n  is kept"), UserWarning, "export.py", 136, file=buf)
+    assert buf.getvalue() == "warning: the plain graph | is kept\n"
+    buf = io.StringIO()
+    show_warning(RuntimeWarning("overflow"), RuntimeWarning, "x.py", 1, file=buf)
+    assert buf.getvalue() == "warning (RuntimeWarning): overflow\n"
+    # the console script's root command installs it: a warning after it reads so, without the source
+    code = ("import warnings\nfrom aerotact.cli import app\ntry:\n    app(['--version'])\nexcept SystemExit:\n    pass\n"
+            "warnings.warn('a\\nb')\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stderr == "warning: a | b\n", r.stderr

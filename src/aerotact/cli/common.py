@@ -17,6 +17,7 @@ import json
 import os
 import re
 import sys
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -175,6 +176,7 @@ class OneLineErrors(TyperGroup):
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
+        warnings.showwarning = show_warning
         try:
             rv = super().main(*args, standalone_mode=False, **kwargs)
         except _CLICK["UsageError"] as e:
@@ -192,6 +194,17 @@ class OneLineErrors(TyperGroup):
             typer.echo("Aborted!", err=True)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """The CLI's form of a Python warning (``warnings.showwarning``): one line ``warning: ...``
+    on stderr (the category named unless it is a plain ``UserWarning``), not the file, line and
+    source of the code that warned."""
+    kind = "" if category is UserWarning else f" ({category.__name__})"
+    try:
+        print(f"warning{kind}: {one_line(str(message))}", file=sys.stderr if file is None else file)
+    except OSError:  # stderr gone (a closed pipe): a warning is not worth an error
+        pass
 
 
 def note(text: str) -> None:

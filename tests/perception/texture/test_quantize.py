@@ -3,6 +3,7 @@ convolution int8, the stem run as a space-to-depth convolution where the runtime
 graph's likelihoods bit for bit with it, the plain graph kept (with a warning) where it does not,
 the header saying which."""
 
+import logging
 import platform
 import warnings
 
@@ -31,8 +32,8 @@ def _int8_sums_exact() -> bool:
 
 @pytest.fixture(scope="module", params=[(32, 40), (33, 41)], ids=["even", "odd"])
 def int8_pair(request, tmp_path_factory):
-    """(plain int8, int8 as quantize_onnx keeps it, frames, reference, the warnings of that
-    quantisation, input size) for an untrained network at an even and an odd input size (the odd
+    """(plain int8, int8 as quantize_onnx keeps it, frames, reference, the space-to-depth warnings
+    of that quantisation, input size, what it logged at WARNING) for an untrained network at an even and an odd input size (the odd
     one pads 4 px at the bottom and right)."""
     d = tmp_path_factory.mktemp("q")
     torch.manual_seed(0)
@@ -40,9 +41,16 @@ def int8_pair(request, tmp_path_factory):
     export_onnx(clf, d / "fp32.onnx")
     src = SyntheticFrames(3, 5)
     frames = np.stack([src.frame(i) for i in range(len(src))])
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        ex.quantize_onnx(d / "fp32.onnx", d / "s2d.onnx", frames[::2], reference=src.reference(0))
+    logged: list[str] = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = lambda r: logged.append(r.getMessage())
+    logging.getLogger().addHandler(handler)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ex.quantize_onnx(d / "fp32.onnx", d / "s2d.onnx", frames[::2], reference=src.reference(0))
+    finally:
+        logging.getLogger().removeHandler(handler)
     mp = pytest.MonkeyPatch()
     mp.setattr(ex, "stem_space_to_depth", lambda m, hw: False)  # the graph as onnxruntime quantised it
     try:
@@ -50,11 +58,11 @@ def int8_pair(request, tmp_path_factory):
     finally:
         mp.undo()
     said = [str(w.message) for w in caught if "space-to-depth" in str(w.message)]
-    return d / "plain.onnx", d / "s2d.onnx", frames, src.reference(0), said, request.param
+    return d / "plain.onnx", d / "s2d.onnx", frames, src.reference(0), said, request.param, logged
 
 
 def test_the_header_names_the_graph_kept_and_its_likelihoods_are_the_plain_graphs(int8_pair):
-    plain, kept, frames, ref, said, _ = int8_pair
+    plain, kept, frames, ref, said, _, _ = int8_pair
     a, b = load_model(plain, 1), load_model(kept, 1)
     assert a.header["quantization"] == "int8-static"
     assert "SpaceToDepth" not in [n.op_type for n in onnx.load(str(plain)).graph.node]
@@ -73,7 +81,7 @@ def test_the_header_names_the_graph_kept_and_its_likelihoods_are_the_plain_graph
 @pytest.mark.skipif(not _int8_sums_exact(), reason="onnxruntime's int8 sums saturate in 16-bit pairs on this CPU "
                     "(x86 without VNNI): the plain graph is kept, as the test above checks")
 def test_the_rewrite_is_kept_where_int8_sums_are_exact(int8_pair):
-    _, kept, _, _, said, _ = int8_pair
+    _, kept, _, _, said, _, _ = int8_pair
     assert load_model(kept, 1).header["quantization"] == "int8-static-s2d" and not said
 
 
@@ -88,7 +96,7 @@ def test_the_rewritten_stem_makes_the_same_integer_sums_on_every_cpu(int8_pair):
     """The rewrite's claim checked in exact integers, apart from any runtime: the padded,
     space-to-depth input convolved with the rearranged 4 x 4 weights makes each output of the
     7 x 7 stride-2 stem (pad 3 with the zero point) as the same sum."""
-    plain, _, _, _, _, (h, w) = int8_pair
+    plain, _, _, _, _, (h, w), _ = int8_pair
     m = onnx.load(str(plain))
     g = m.graph
     q = next(n for n in g.node if n.op_type == "QuantizeLinear" and n.input[0] == g.input[0].name)
@@ -126,3 +134,15 @@ def test_the_stem_rewrite_leaves_other_graphs_alone(int8_pair, tmp_path):
             a.ints[:] = [1, 1]  # not ResNet's stem any more
     before = m.SerializeToString()
     assert not ex.stem_space_to_depth(m, (32, 40)) and m.SerializeToString() == before
+
+
+def test_the_pre_processed_graph_keeps_the_header_and_the_pre_processing_mark(int8_pair, tmp_path):
+    from onnxruntime.quantization.quant_utils import model_has_pre_process_metadata
+
+    src = int8_pair[0].parent / "fp32.onnx"
+    ex._preprocess_for_quantisation(src, tmp_path / "pre.onnx")
+    before = {p.key: p.value for p in onnx.load(str(src)).metadata_props}
+    m = onnx.load(str(tmp_path / "pre.onnx"))
+    assert before.items() <= {p.key: p.value for p in m.metadata_props}.items()
+    assert model_has_pre_process_metadata(m)  # quantize_static's check
+    assert not [msg for msg in int8_pair[6] if "pre-processing" in msg]  # so it did not warn

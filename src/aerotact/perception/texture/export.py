@@ -86,8 +86,9 @@ def quantize_onnx(fp32_path: str | Path, out_path: str | Path, calibration: np.n
     reference : (H, W, 3) uint8, optional
         The calibration frames' no-contact reference (a referenced model needs it).
     mode : str
-        ``"static"`` (QDQ, per-channel int8 weights, uint8 activations: the fast one on
-        AVX512-VNNI CPUs) or ``"dynamic"`` (weights only; convolutions stay slow).
+        ``"static"`` (QDQ, per-channel int8 weights, uint8 activations: the fast one, 2.4x
+        fp32 on AVX512-VNNI CPUs and about 2x on AVX2-only ones, docs/performance.md) or
+        ``"dynamic"`` (weights only; convolutions stay slow).
 
     A static model's stem (ResNet18's 7 x 7 stride-2 convolution of the 3 colour channels) is
     then run as :func:`stem_space_to_depth` makes it, where its likelihoods are those of the
@@ -245,13 +246,16 @@ def calibration_frames(split, n: int = 128, seed: int = 0,
 
 def _preprocess_for_quantisation(src: Path, dst: Path) -> None:
     """onnxruntime's ``quant_pre_process`` (BatchNorm folding, shape inference), keeping the
-    model's aerotact header (``metadata_props``) that the texture loaders check."""
+    model's aerotact header (``metadata_props``) that the texture loaders check, and the
+    pre-processing's own mark (without it ``quantize_static`` warns that the model was not
+    pre-processed)."""
     import onnx
     from onnxruntime.quantization.shape_inference import quant_pre_process
 
     quant_pre_process(str(src), str(dst))
-    meta = {p.key: p.value for p in onnx.load(str(src)).metadata_props}
     m = onnx.load(str(dst))
+    meta = {p.key: p.value for p in m.metadata_props}
+    meta.update({p.key: p.value for p in onnx.load(str(src)).metadata_props})
     del m.metadata_props[:]
     for k, v in meta.items():
         e = m.metadata_props.add()
