@@ -46,6 +46,8 @@ def _table(res: dict) -> str:
     for name, b in res["budgets"].items():
         lines.append(f"budget {name:31s} {b['value']:.3f} vs {b['limit']:g} {b['unit']}: "
                      f"{'met' if b['met'] else 'NOT met'}")
+    for name, text in res.get("notes", {}).items():
+        lines.append(f"note {name}: {text}")
     return "\n".join(lines)
 
 

@@ -80,3 +80,11 @@ def test_bench_notes_an_interpreter_through_a_shared_libpython(monkeypatch):
         assert r.exit_code == 0, r.output
         assert json.loads(r.stdout)["machine"]["python_shared_libpython"] is shared
         assert ("runs through a shared libpython" in r.stderr) is shared
+
+
+def test_the_table_prints_the_notes():
+    from aerotact.cli.bench import _table
+
+    res = {"stages": {}, "flights": {}, "throughput": {}, "comparisons": {}, "budgets": {},
+           "notes": {"cpu": "this CPU has no VNNI", "push_kernels": "flown again"}}
+    assert _table(res).splitlines()[-2:] == ["note cpu: this CPU has no VNNI", "note push_kernels: flown again"]

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from aerotact.app.bench import Timing, pinned, summarize, time_call, time_side_by_side
+from aerotact.app.bench import Timing, int8_cpu_note, pinned, summarize, time_call, time_side_by_side
 
 
 def test_summarize_median_p90_in_ms():
@@ -113,3 +113,14 @@ def test_a_flight_that_loads_kernels_is_flown_again_not_counted():
     ctx = BenchContext(repeat=3)
     assert len(timed_flights(ctx, "demo", "demo", one)) == 3 and calls == [0, 1, 2]  # compiled already
     assert "demo_kernels" not in ctx.result["notes"]
+
+
+def test_the_int8_note_names_an_x86_cpu_without_vnni_where_int8_networks_ran():
+    avx2 = {"cpu_simd": "avx2 fma"}
+    note = int8_cpu_note(avx2, ["render", "push_texture_int8"])
+    assert note and "no VNNI" in note and "avx2 fma" in note
+    assert int8_cpu_note(avx2, ["render", "push", "hover"]) is None  # no int8 network timed
+    assert int8_cpu_note({"cpu_simd": "avx2 fma avx512f avx512_vnni"}, ["texture"]) is None
+    assert int8_cpu_note({"cpu_simd": "avx2 fma avx_vnni"}, ["texture"]) is None
+    assert int8_cpu_note({"cpu_simd": "asimd asimddp"}, ["texture"]) is None  # ARM
+    assert int8_cpu_note({"cpu_simd": None}, ["texture"]) is None  # nothing known

@@ -42,6 +42,7 @@ __all__ = [
     "Timing",
     "run_bench",
     "machine_info",
+    "int8_cpu_note",
     "default_cpu",
     "pinned",
     "summarize",
@@ -121,6 +122,25 @@ def machine_info(cpu: int | None) -> dict:
     return info
 
 
+# The bench groups that run the int8 texture network.
+_INT8_GROUPS = ("texture", "push_texture_int8", "push_texture_2c")
+
+
+def int8_cpu_note(machine: dict, groups) -> str | None:
+    """A note for the bench's result where int8 networks were timed on an x86 CPU without VNNI
+    (``machine["cpu_simd"]``, :func:`aerotact.metadata.cpu_info`): onnxruntime's int8
+    convolutions then run AVX2's u8s8 kernels, about 4x slower than a VNNI core's, and the
+    stem's space-to-depth form is not used (docs/performance.md, the nineteenth step). None
+    otherwise (VNNI, ARM, or nothing known)."""
+    simd = (machine.get("cpu_simd") or "").split()
+    if not any(g in _INT8_GROUPS for g in groups) or "avx2" not in simd:
+        return None
+    if "avx512_vnni" in simd or "avx_vnni" in simd:
+        return None
+    return (f"this CPU has no VNNI (cpu_simd: {' '.join(simd)}): the int8 texture network runs on AVX2's u8s8 "
+            "kernels, about 4x slower than on a VNNI core (docs/performance.md, nineteenth step)")
+
+
 def _budgets(result: dict) -> dict:
     out = {}
     for name, (section, entry, fld, limit, unit, kind) in BUDGETS.items():
@@ -190,6 +210,9 @@ def run_bench(
     res = ctx.result
     notes = res.pop("notes")
     notes.update({k: v for k, v in fx.notes.items() if not k.startswith("texture_")})
+    cpu_note = int8_cpu_note(machine, names)
+    if cpu_note:
+        notes["cpu"] = cpu_note
     machine["bench_wall_s"] = time.perf_counter() - t0
     if hasattr(os, "getloadavg"):
         machine["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
