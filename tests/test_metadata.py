@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 from aerotact import __version__
-from aerotact.metadata import PACKAGES, _git_commit, cpu_info, run_metadata
+from aerotact.metadata import PACKAGES, _git_commit, cpu_info, has_vnni, run_metadata
 
 needs_git = pytest.mark.skipif(shutil.which("git") is None, reason="git not installed")
 
@@ -45,6 +45,11 @@ def test_cpu_info_names_the_first_processor_and_its_vector_features():
     assert cpu_info("") == {"cpu_model": None, "cpu_family_model": None, "cpu_simd": None}
     assert cpu_info(_X86.replace("avx2 avx512f avx512bw avx512_bf16 avx512_vnni", "")) == {
         "cpu_model": "AMD EPYC 9R14", "cpu_family_model": "25/17", "cpu_simd": "fma"}
+
+
+def test_has_vnni_names_the_x86_int8_dot_products():
+    assert has_vnni(cpu_info(_X86)["cpu_simd"]) and has_vnni("avx2 fma avx_vnni")
+    assert not has_vnni("avx2 fma avx512f") and not has_vnni("asimd asimddp") and not has_vnni(None)
 
 
 def _git(repo, *args):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import aerotact
 
-__all__ = ["PACKAGES", "SIMD_FLAGS", "cpu_info", "run_metadata"]
+__all__ = ["PACKAGES", "SIMD_FLAGS", "cpu_info", "has_vnni", "run_metadata"]
 
 # The installed distributions (pip names) whose versions are recorded, besides aerotact.
 PACKAGES = ("numpy", "scipy", "mujoco", "torch", "torchvision", "onnxruntime", "opencv-python-headless",
@@ -78,6 +78,14 @@ def cpu_info(cpuinfo: str | None = None) -> dict[str, str | None]:
     if flags:
         out["cpu_simd"] = " ".join(f for f in SIMD_FLAGS if f in flags)
     return out
+
+
+def has_vnni(cpu_simd: str | None) -> bool:
+    """Whether ``cpu_simd`` (:func:`cpu_info`'s) has an x86 int8 dot product, AVX512-VNNI or
+    AVX-VNNI: onnxruntime's int8 convolutions then sum their products exactly in 32 bits (without
+    it, AVX2's u8s8 kernels add them in pairs in 16 bits with saturation)."""
+    flags = (cpu_simd or "").split()
+    return "avx512_vnni" in flags or "avx_vnni" in flags
 
 
 def _git_commit(where: Path) -> str | None:

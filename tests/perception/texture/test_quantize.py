@@ -14,7 +14,7 @@ import torch
 from numpy.lib.stride_tricks import sliding_window_view
 from onnx import numpy_helper
 
-from aerotact.metadata import cpu_info
+from aerotact.metadata import cpu_info, has_vnni
 from aerotact.perception.texture import TextureClassifier, build_resnet18, export_onnx, load_model
 from aerotact.perception.texture import export as ex
 from tests.perception.texture.synthetic import SyntheticFrames
@@ -26,8 +26,7 @@ def _int8_sums_exact() -> bool:
     in pairs in 16 bits with saturation, where the stem's rewrite may change the result."""
     if platform.machine().lower() in ("aarch64", "arm64"):
         return True
-    simd = (cpu_info()["cpu_simd"] or "").split()
-    return "avx512_vnni" in simd or "avx_vnni" in simd
+    return has_vnni(cpu_info()["cpu_simd"])
 
 
 @pytest.fixture(scope="module", params=[(32, 40), (33, 41)], ids=["even", "odd"])

@@ -32,7 +32,7 @@ from pathlib import Path
 from aerotact.app.bench.fixtures import TEXTURE_SIZES, Fixtures
 from aerotact.app.bench.stages import GROUPS, BenchContext
 from aerotact.app.bench.timing import Timing, pinned, summarize, time_call, time_side_by_side
-from aerotact.metadata import run_metadata
+from aerotact.metadata import has_vnni, run_metadata
 
 __all__ = [
     "GROUPS",
@@ -133,9 +133,7 @@ def int8_cpu_note(machine: dict, groups) -> str | None:
     stem's space-to-depth form is not used (docs/performance.md, the nineteenth step). None
     otherwise (VNNI, ARM, or nothing known)."""
     simd = (machine.get("cpu_simd") or "").split()
-    if not any(g in _INT8_GROUPS for g in groups) or "avx2" not in simd:
-        return None
-    if "avx512_vnni" in simd or "avx_vnni" in simd:
+    if not any(g in _INT8_GROUPS for g in groups) or "avx2" not in simd or has_vnni(machine.get("cpu_simd")):
         return None
     return (f"this CPU has no VNNI (cpu_simd: {' '.join(simd)}): the int8 texture network runs on AVX2's u8s8 "
             "kernels, about 4x slower than on a VNNI core (docs/performance.md, nineteenth step)")
