@@ -4,10 +4,12 @@ import pytest
 import torch
 from pydantic import ValidationError
 
+import aerotact.perception.texture.train as train_mod
 from aerotact.app.demo import _checkpoint_loads
 from aerotact.configbase import ConfigError, with_fields
 from aerotact.perception.texture.train import (
     TrainConfig,
+    _adamw,
     load_checkpoint,
     train_classifier,
 )
@@ -59,6 +61,64 @@ def test_resumed_training_gives_the_weights_of_an_uninterrupted_one(tmp_path):
     a, b = whole.model.state_dict(), resumed.model.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     assert [e["val_acc"] for e in h2["epochs"]] == [e["val_acc"] for e in h["epochs"]]
+
+
+def _adam_steps(opt_of, steps=5):
+    """A small network's parameters after ``steps`` AdamW steps on fixed data (optimiser from ``opt_of``)."""
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Linear(6, 16), torch.nn.Tanh(), torch.nn.Linear(16, 3))
+    x, y = torch.randn(32, 6), torch.randint(0, 3, (32,))
+    opt = opt_of(net.parameters())
+    for _ in range(steps):
+        opt.zero_grad(set_to_none=True)
+        torch.nn.functional.cross_entropy(net(x), y).backward()
+        opt.step()
+    return opt, torch.cat([q.detach().flatten() for q in net.parameters()])
+
+
+def test_adamw_is_fused_on_the_cpu_and_makes_the_loops_update_at_rounding_level():
+    fused, w_fused = _adam_steps(lambda ps: _adamw(ps, 1e-2, 1e-4))
+    loop, w_loop = _adam_steps(lambda ps: torch.optim.AdamW(ps, lr=1e-2, weight_decay=1e-4))
+    assert fused.param_groups[0]["fused"] is True and not loop.param_groups[0]["fused"]
+    moved = (w_loop - _adam_steps(lambda ps: torch.optim.AdamW(ps, lr=1e-2, weight_decay=1e-4), 0)[1]).abs()
+    assert float(moved.min()) > 0  # every weight moved, so the comparison below reads the update
+    assert torch.allclose(w_fused, w_loop, rtol=1e-5, atol=1e-6)
+
+
+def test_adamw_falls_back_to_the_loop_on_a_device_without_the_fused_kernel(monkeypatch):
+    real = torch.optim.AdamW
+
+    def no_fused_kernel(params, **kw):  # what PyTorch raises for parameters on such a device
+        if kw.get("fused"):
+            raise RuntimeError("`fused=True` requires all the params to be floating point Tensors of supported devices")
+        return real(params, **kw)
+
+    monkeypatch.setattr(torch.optim, "AdamW", no_fused_kernel)
+    opt = _adamw(iter([torch.zeros(3, requires_grad=True)]), 1e-3, 0.0)
+    assert not opt.param_groups[0]["fused"] and len(opt.param_groups[0]["params"]) == 1
+
+
+def test_a_checkpoint_of_the_loop_resumes_with_the_loop(tmp_path, monkeypatch):
+    """A checkpoint from before the fused optimiser goes on with the arithmetic it began with."""
+    tr, va = SyntheticFrames(2, 0), SyntheticFrames(1, 1)
+    ck = tmp_path / "r.ckpt"
+    kw = {"input_size": (32, 40), "epochs": 2, "batch_size": 7, "num_threads": 2, "checkpoint": str(ck)}
+    train_classifier(tr, va, TrainConfig(**kw, time_limit_s=0.0))
+    c = load_checkpoint(ck)
+    assert all(g["fused"] is True for g in c["optimizer"]["param_groups"])
+    for g in c["optimizer"]["param_groups"]:
+        g["fused"] = None  # as torch.optim.AdamW() wrote it
+    torch.save(c, ck)
+    seen = []
+    real = train_mod._resume
+
+    def spy(run, *a, **k):
+        real(run, *a, **k)
+        seen.append(run.opt.param_groups[0]["fused"])
+
+    monkeypatch.setattr(train_mod, "_resume", spy)
+    _, h = train_classifier(tr, va, TrainConfig(**kw, resume=True, patience=0))
+    assert seen == [None] and [e["epoch"] for e in h["epochs"]] == [0, 1]
 
 
 def test_the_checkpoint_is_written_after_the_first_and_last_epoch_and_when_its_interval_has_passed(tmp_path,

@@ -6,8 +6,9 @@ In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint
 Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the weights of the
      best validation epoch, and the training history.
 
-AdamW, one-cycle LR, augmentation applied to a frame and its reference alike (light ranges, and
-the sensor-variation ranges on a fraction ``variation_fraction`` of the frames; :class:`TrainConfig`),
+AdamW (one fused kernel a step where PyTorch has it), one-cycle LR, augmentation applied to a
+frame and its reference alike (light ranges, and the sensor-variation ranges on a fraction
+``variation_fraction`` of the frames; :class:`TrainConfig`),
 early stopping on validation accuracy, a checkpoint after the first and the last epoch and every
 ``checkpoint_every_s`` between, and resume from it; fine-tuning starts from a trained model
 (``TrainConfig.init_model``). PyTorch is imported only when training starts.
@@ -369,10 +370,25 @@ def _new_run(cfg: TrainConfig, n_classes: int, steps: int, dev: str, mean: list,
         model.load_state_dict({k: v for k, v in init.model.state_dict().items() if own[k].shape == v.shape},
                               strict=False)
     model = model.to(dev)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    opt = _adamw(model.parameters(), cfg.lr, cfg.weight_decay)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=cfg.epochs * steps, pct_start=0.15)
     hist: dict = {"epochs": [], "best_epoch": -1, "best_val_acc": -1.0, "load_s": load_s, "train_s": 0.0}
     return _Run(model, opt, sched, np.random.default_rng(cfg.seed), mean, std, hist)
+
+
+def _adamw(params, lr: float, weight_decay: float):
+    """AdamW as one fused kernel a step where PyTorch has one for the parameters' device (CPU,
+    CUDA, MPS, ...), else the per-tensor loop. The same update at rounding level: on a CPU the
+    fused step of ResNet18 takes ~9 ms against 36-49 ms (two threads), about a tenth of a
+    training step at the quick preset (docs/performance.md, twentieth step). A checkpoint keeps
+    the choice in its parameter groups, so a resumed run goes on with the arithmetic it began with."""
+    import torch
+
+    params = list(params)
+    try:
+        return torch.optim.AdamW(params, lr=lr, weight_decay=weight_decay, fused=True)
+    except RuntimeError:  # a device without the fused kernel
+        return torch.optim.AdamW(params, lr=lr, weight_decay=weight_decay)
 
 
 def load_checkpoint(path: str | Path, map_location: str = "cpu") -> dict:
