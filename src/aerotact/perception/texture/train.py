@@ -378,10 +378,11 @@ def _new_run(cfg: TrainConfig, n_classes: int, steps: int, dev: str, mean: list,
 
 def _adamw(params, lr: float, weight_decay: float):
     """AdamW as one fused kernel a step where PyTorch has one for the parameters' device (CPU,
-    CUDA, MPS, ...), else the per-tensor loop. The same update at rounding level: on a CPU the
-    fused step of ResNet18 takes ~9 ms against 36-49 ms (two threads), about a tenth of a
-    training step at the quick preset (docs/performance.md, twentieth step). A checkpoint keeps
-    the choice in its parameter groups, so a resumed run goes on with the arithmetic it began with."""
+    CUDA, MPS, ...), else the per-tensor loop. The same update at rounding level (the same test
+    accuracy over 10 seeds); on an AVX2 CPU ResNet18's step takes ~9 ms against 36-49 ms (two
+    threads), 4-5 % of a quick-preset training (docs/performance.md, twentieth step). A
+    checkpoint keeps the choice in its parameter groups, so a resumed run goes on with the
+    arithmetic it began with."""
     import torch
 
     params = list(params)
