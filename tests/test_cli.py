@@ -334,7 +334,6 @@ def test_track_folder_json_and_out(tmp_path):
     assert r.exit_code == 2 and "neither a folder" in r.output
 
 
-
 def test_a_python_warning_is_one_line_on_stderr():
     import io
 

@@ -123,8 +123,6 @@ def test_a_checkpoint_of_the_loop_resumes_with_the_loop(tmp_path, monkeypatch):
 
 def test_the_checkpoint_is_written_after_the_first_and_last_epoch_and_when_its_interval_has_passed(tmp_path,
                                                                                                      monkeypatch):
-    import aerotact.perception.texture.train as train_mod
-
     written = []
     save = train_mod._save_checkpoint
     monkeypatch.setattr(train_mod, "_save_checkpoint", lambda run, ck, epoch, *a: (written.append(epoch),
