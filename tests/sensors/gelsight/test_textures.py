@@ -117,3 +117,29 @@ def test_border_index_wraps_and_mirrors_every_index():
             assert xa == i % n and (xa + 1 if xa + 1 < n else 0) == (i + 1) % n
             if -n <= i < 2 * n:
                 assert kernels._border_index(i, n, False) == (-i - 1 if i < 0 else 2 * n - 1 - i if i >= n else i)
+
+
+def _complex_pair_field(rng, shape, pitch_mm, corr_mm):
+    """The random field as it was computed before the real transforms (fft2, ifft2, real part)."""
+    h, w = shape
+    white = rng.standard_normal(shape)
+    kx = np.fft.fftfreq(w, d=pitch_mm)[None, :]
+    ky = np.fft.fftfreq(h, d=pitch_mm)[:, None]
+    filt = np.exp(-((2 * np.pi * kx * corr_mm[0]) ** 2 + (2 * np.pi * ky * corr_mm[1]) ** 2) / 4.0)
+    field = np.fft.ifft2(np.fft.fft2(white) * filt).real
+    field -= field.mean()
+    return field / field.std()
+
+
+@pytest.mark.parametrize("shape", [(145, 145), (64, 90), (91, 40)])
+def test_the_random_field_by_real_transforms_is_the_complex_pairs(shape, monkeypatch) -> None:
+    from aerotact.sensors.gelsight import textures
+
+    for corr in ((0.05, 0.05), (0.35, 0.08), (6.0, 2.5)):
+        a = textures._random_field(np.random.default_rng(1), shape, PITCH, corr)
+        b = _complex_pair_field(np.random.default_rng(1), shape, PITCH, corr)
+        assert a.shape == shape and np.allclose(a, b, rtol=0, atol=1e-12)
+    # the float32 panels come out bit for bit (all 72 of the quick demo's 727 px panels were)
+    new = make_texture("wood_grain", np.random.default_rng(2), 8.0, PITCH)
+    monkeypatch.setattr(textures, "_random_field", _complex_pair_field)
+    np.testing.assert_array_equal(new, make_texture("wood_grain", np.random.default_rng(2), 8.0, PITCH))

@@ -85,14 +85,20 @@ def _random_field(
     ----------
     corr_mm : (float, float)
         Correlation lengths along x and y, mm (anisotropic fields give grain).
+
+    The transforms are the real ones (``rfft2``/``irfft2``): the filter is even, so the filtered
+    spectrum of the real white field is Hermitian, and the complex pair's ``ifft2(...).real``
+    is this field at rounding level (1e-16) for half the work. A 40 mm panel is 727 px, a prime,
+    where a transform costs the most; the float32 panels :func:`make_texture` returns come out
+    bit for bit as with the complex pair (checked on all 72 panels of the quick demo's data).
     """
     h, w = shape
     white = rng.standard_normal(shape)
-    kx = np.fft.fftfreq(w, d=pitch_mm)[None, :]
+    kx = np.fft.rfftfreq(w, d=pitch_mm)[None, :]
     ky = np.fft.fftfreq(h, d=pitch_mm)[:, None]
     # Gaussian filter exp(-(2 pi k l)^2 / 4) on the amplitude -> Gaussian autocorrelation ~ l.
     filt = np.exp(-((2 * np.pi * kx * corr_mm[0]) ** 2 + (2 * np.pi * ky * corr_mm[1]) ** 2) / 4.0)
-    field = np.fft.ifft2(np.fft.fft2(white) * filt).real
+    field = np.fft.irfft2(np.fft.rfft2(white) * filt, s=shape)
     field -= field.mean()
     std = field.std()
     return field / std if std > 0 else field
