@@ -10,6 +10,8 @@ from aerotact.configbase import ConfigError, with_fields
 from aerotact.perception.texture.train import (
     TrainConfig,
     _adamw,
+    _conv_im2col,
+    _small_maps_as_gemm,
     load_checkpoint,
     train_classifier,
 )
@@ -119,6 +121,77 @@ def test_a_checkpoint_of_the_loop_resumes_with_the_loop(tmp_path, monkeypatch):
     monkeypatch.setattr(train_mod, "_resume", spy)
     _, h = train_classifier(tr, va, TrainConfig(**kw, resume=True, patience=0))
     assert seen == [None] and [e["epoch"] for e in h["epochs"]] == [0, 1]
+
+
+@pytest.mark.parametrize("shape", [(5, 8, 2, 2, 3, 1, 1, False), (5, 8, 3, 4, 3, 2, 1, True),
+                                   (4, 6, 2, 3, 3, 1, 1, True), (3, 4, 5, 6, 5, 3, 2, False)])
+def test_a_small_map_convolution_as_im2col_gives_the_kernels_output_and_gradients(shape):
+    ci, co, h, w, k, stride, pad, bias = shape
+    torch.manual_seed(0)
+    conv = torch.nn.Conv2d(ci, co, k, stride, pad, bias=bias).train()
+    x = torch.randn(6, ci, h, w, requires_grad=True)
+    ref = torch.nn.functional.conv2d(x, conv.weight, conv.bias, stride, pad)
+    assert ref.shape[2] * ref.shape[3] <= train_mod._GEMM_MAX_PIXELS
+    g = torch.randn_like(ref)
+    want = torch.autograd.grad(ref, [x, *conv.parameters()], g)
+    out = _conv_im2col(conv, x)
+    got = torch.autograd.grad(out, [x, *conv.parameters()], g)
+    assert out.shape == ref.shape and torch.allclose(out, ref, atol=1e-5)
+    assert not torch.equal(out, ref) or k * k * ci < 4  # another summation order: the path was taken
+    for a, b in zip(got, want):
+        assert a.shape == b.shape and torch.allclose(a, b, atol=1e-5)
+
+
+def test_im2col_is_only_for_small_maps_in_training_on_the_cpu():
+    torch.manual_seed(0)
+    conv = torch.nn.Conv2d(8, 8, 3, 1, 1, bias=False)
+    big, small = torch.randn(2, 8, 3, 3), torch.randn(2, 8, 2, 3)  # 9 and 6 output pixels
+    kernel = torch.nn.Conv2d.forward
+    assert torch.equal(_conv_im2col(conv.train(), big), kernel(conv, big))
+    assert torch.equal(_conv_im2col(conv.eval(), small), kernel(conv, small))
+    assert not torch.equal(_conv_im2col(conv.train(), small), kernel(conv, small))
+
+
+def test_small_maps_as_gemm_patches_the_plain_convolutions_only_while_inside():
+    from aerotact.perception.texture import build_resnet18
+
+    net = build_resnet18()
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    plain = [m for m in net.modules() if isinstance(m, torch.nn.Conv2d) and m.kernel_size != (1, 1)]
+    with _small_maps_as_gemm(net, False) as n:
+        assert n == 0 and all("forward" not in m.__dict__ for m in plain)
+    with pytest.raises(_Stop), _small_maps_as_gemm(net, True) as n:
+        assert n == len(plain) == 17 and all("forward" in m.__dict__ for m in plain)
+        ref = build_resnet18()
+        ref.load_state_dict(before)
+        x = torch.randn(2, 3, 48, 64)
+        assert torch.equal(net.eval()(x), ref.eval()(x))  # evaluation keeps the kernels, bit for bit
+        raise _Stop
+    assert all("forward" not in m.__dict__ for m in net.modules())
+    after = net.state_dict()
+    assert after.keys() == before.keys() and all(torch.equal(after[k], before[k]) for k in after)
+
+
+def test_training_takes_the_im2col_path_on_small_maps_unless_asked_not_to(monkeypatch):
+    calls = []
+    real = train_mod._conv_im2col
+
+    def spy(conv, x):
+        calls.append((conv.training, tuple(x.shape[2:])))
+        return real(conv, x)
+
+    monkeypatch.setattr(train_mod, "_conv_im2col", spy)
+    tr, va = SyntheticFrames(1, 0), SyntheticFrames(1, 1)
+    kw = {"input_size": (32, 40), "epochs": 1, "batch_size": 7, "num_threads": 2}
+    a, _ = train_classifier(tr, va, TrainConfig(**kw))
+    assert any(t for t, _ in calls) and any(not t for t, _ in calls)  # the steps and the validation both pass
+    assert a.info["train_config"]["small_map_gemm"] is True
+    calls.clear()
+    b, _ = train_classifier(tr, va, TrainConfig(**kw, small_map_gemm=False))
+    assert calls == []
+    wa, wb = a.model.state_dict(), b.model.state_dict()
+    assert any(not torch.equal(wa[k], wb[k]) for k in wa)  # the same run at rounding level, not bit for bit
+    assert all(torch.allclose(wa[k].float(), wb[k].float(), atol=1e-3) for k in wa)
 
 
 def test_the_checkpoint_is_written_after_the_first_and_last_epoch_and_when_its_interval_has_passed(tmp_path,

@@ -22,9 +22,11 @@ cannot run code, it is refused (:func:`load_checkpoint`).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol
@@ -122,6 +124,13 @@ class TrainConfig(BlockConfig):
     device: Literal["auto", "cpu", "cuda"] = Field(
         "auto", description="'auto' (CUDA when present, else CPU), 'cpu' or 'cuda'.")
     num_threads: int = Field(2, ge=1, description="CPU threads for PyTorch.")
+    small_map_gemm: bool = Field(
+        True, description="On the CPU, the training steps compute each convolution (kernel > 1) whose output map has "
+        "at most 6 pixels as im2col and one matrix product instead of oneDNN's kernel, whose weight gradient is 2-4x "
+        "slower there: ResNet18's layer4 at the quick demo's 48 x 64 (2 x 2 maps) and the quick preset's 64 x 80 "
+        "(2 x 3). The same network at rounding level (the same test accuracy over 10 seeds); a quick-demo step takes "
+        "about 0.77 of the time (docs/performance.md, twenty-first step). Validation, inference and the exported "
+        "model use the ordinary kernels. False: oneDNN throughout (the arithmetic of models trained before).")
     precision: Literal["fp32", "bf16", "auto"] = Field(
         "fp32", description="Arithmetic of the training steps' forward pass: 'fp32'; 'bf16' (autocast: convolutions "
         "and matrix products in bfloat16, the weights, their gradients, the optimiser and the validation in float32); "
@@ -392,6 +401,54 @@ def _adamw(params, lr: float, weight_decay: float):
         return torch.optim.AdamW(params, lr=lr, weight_decay=weight_decay)
 
 
+# [px] Output maps up to this size take the im2col path (TrainConfig.small_map_gemm). Measured,
+# fwd + bwd of a 3 x 3 convolution over 32 maps, 2 threads, AVX2: 512 channels at 2 x 2 0.51x
+# oneDNN's time, 2 x 3 0.67x, 3 x 3 1.07x; 256 channels at 3 x 4 1.11x.
+_GEMM_MAX_PIXELS = 6
+
+
+def _conv_im2col(conv, x):
+    """``conv(x)``; in training mode on the CPU, for an output map of at most
+    ``_GEMM_MAX_PIXELS``, as im2col (``F.unfold``: (N, C_in k_h k_w, h_out w_out)) and one
+    matrix product of (N h_out w_out, C_in k_h k_w) by the weights (C_in k_h k_w, C_out), whose
+    backward is two more products and a fold. x: (N, C_in, H, W); returns (N, C_out, h_out,
+    w_out)."""
+    import torch
+
+    n, _, h, w = x.shape
+    (kh, kw), (sh, sw), (ph, pw) = conv.kernel_size, conv.stride, conv.padding
+    oh, ow = (h + 2 * ph - kh) // sh + 1, (w + 2 * pw - kw) // sw + 1
+    if not (conv.training and x.device.type == "cpu" and oh * ow <= _GEMM_MAX_PIXELS):
+        return torch.nn.Conv2d.forward(conv, x)
+    cols = torch.nn.functional.unfold(x, conv.kernel_size, padding=conv.padding, stride=conv.stride)
+    y = cols.transpose(1, 2).reshape(n * oh * ow, -1) @ conv.weight.reshape(conv.out_channels, -1).t()
+    if conv.bias is not None:
+        y = y + conv.bias
+    return y.reshape(n, oh * ow, -1).transpose(1, 2).reshape(n, -1, oh, ow)
+
+
+@contextmanager
+def _small_maps_as_gemm(model, enabled: bool) -> Iterator[int]:
+    """While inside, the model's plain convolutions (one group, no dilation, zero padding given
+    as numbers, kernel > 1) run through :func:`_conv_im2col`; yields how many. The weights and
+    the state dict are untouched; on leaving, the modules' own ``forward`` is back. 1 x 1
+    kernels keep oneDNN's (no gain measured on layer4's downsample)."""
+    import torch
+
+    patched = []
+    if enabled:
+        for m in model.modules():
+            if (type(m) is torch.nn.Conv2d and m.groups == 1 and m.dilation == (1, 1) and m.padding_mode == "zeros"
+                    and not isinstance(m.padding, str) and m.kernel_size != (1, 1)):
+                m.forward = functools.partial(_conv_im2col, m)
+                patched.append(m)
+    try:
+        yield len(patched)
+    finally:
+        for m in patched:
+            del m.forward
+
+
 def load_checkpoint(path: str | Path, map_location: str = "cpu") -> dict:
     """Read a training checkpoint with ``torch.load(weights_only=True)`` (tensors, dicts, lists
     and plain values only: nothing in the file runs) and check its format.
@@ -614,32 +671,34 @@ def train_classifier(
     t0 = time.perf_counter() - hist["train_s"]
     stopped = "epochs"
     t_written = -math.inf  # the first epoch of a run is always written
-    for epoch in range(run.next_epoch, cfg.epochs):
-        te = time.perf_counter()
-        loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id,
-                                                      precision)
-        val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, classes)
-        rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
-               "epoch_s": time.perf_counter() - te, "frames": seen, "lr_end": float(run.opt.param_groups[0]["lr"])}
-        if val_contact is not None:
-            rec["val_contact_only_as_contact"] = val_contact
-        _record_epoch(run, rec)
-        bad = _stale_epochs(hist, cfg.lr)
-        hist["train_s"] = time.perf_counter() - t0
-        if log is not None:
-            extra = "" if val_contact is None else f", contact-only frames as contact {val_contact:.4f}"
-            log(f"epoch {epoch + 1}/{cfg.epochs}: loss {rec['train_loss']:.4f} train acc {rec['train_acc']:.4f} "
-                f"val acc {val_acc:.4f}{extra} ({rec['epoch_s']:.0f} s)")
-        ends = epoch + 1 == cfg.epochs or out_of_time or (cfg.patience > 0 and bad >= cfg.patience)
-        if ckpt is not None and (ends or time.perf_counter() - t_written >= cfg.checkpoint_every_s):
-            _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes, precision)
-            t_written = time.perf_counter()
-        if out_of_time:
-            stopped = "time_limit"
-            break
-        if cfg.patience > 0 and bad >= cfg.patience:
-            stopped = "early_stopping"
-            break
+    with _small_maps_as_gemm(run.model, cfg.small_map_gemm and dev == "cpu"):
+        for epoch in range(run.next_epoch, cfg.epochs):
+            te = time.perf_counter()
+            loss, acc, seen, out_of_time = _train_epoch(run, f_tr, y_tr, cfg, steps, dev, progress, t0, none_id,
+                                                          precision)
+            val_acc, val_contact = _accuracy(run.model, f_va, y_va, run.mean, run.std, dev, classes)
+            rec = {"epoch": epoch, "train_loss": loss, "train_acc": acc, "val_acc": val_acc,
+                   "epoch_s": time.perf_counter() - te, "frames": seen,
+                   "lr_end": float(run.opt.param_groups[0]["lr"])}
+            if val_contact is not None:
+                rec["val_contact_only_as_contact"] = val_contact
+            _record_epoch(run, rec)
+            bad = _stale_epochs(hist, cfg.lr)
+            hist["train_s"] = time.perf_counter() - t0
+            if log is not None:
+                extra = "" if val_contact is None else f", contact-only frames as contact {val_contact:.4f}"
+                log(f"epoch {epoch + 1}/{cfg.epochs}: loss {rec['train_loss']:.4f} train acc {rec['train_acc']:.4f} "
+                    f"val acc {val_acc:.4f}{extra} ({rec['epoch_s']:.0f} s)")
+            ends = epoch + 1 == cfg.epochs or out_of_time or (cfg.patience > 0 and bad >= cfg.patience)
+            if ckpt is not None and (ends or time.perf_counter() - t_written >= cfg.checkpoint_every_s):
+                _save_checkpoint(run, ckpt, epoch, cfg.input_size, classes, precision)
+                t_written = time.perf_counter()
+            if out_of_time:
+                stopped = "time_limit"
+                break
+            if cfg.patience > 0 and bad >= cfg.patience:
+                stopped = "early_stopping"
+                break
     hist["stopped"] = stopped
     hist["train_s"] = time.perf_counter() - t0
     run.model.load_state_dict(run.best_state)
