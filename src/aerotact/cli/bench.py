@@ -54,7 +54,7 @@ def _table(res: dict) -> str:
 def bench(
     only: Optional[List[str]] = typer.Option(
         None, "--only", help="Stage group(s) to run (repeat the flag or separate by commas); default: all. "
-        "Groups: allocation, controller, physics, kf, render, tracking, calibration, force, texture, "
+        "Groups: allocation, controller, physics, kf, render, tracking, calibration, force, texture, train, "
         "hover, push, push_lab, push_texture, push_texture_int8, push_texture_2c, jit."),
     repeat: int = typer.Option(20, "--repeat", help="Timed samples per stage (flights: min(repeat, 3) flights)."),
     cpu: Optional[int] = typer.Option(None, "--cpu", help="CPU for the single-core parts (default: 1 if allowed)."),

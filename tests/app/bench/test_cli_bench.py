@@ -88,3 +88,15 @@ def test_the_table_prints_the_notes():
     res = {"stages": {}, "flights": {}, "throughput": {}, "comparisons": {}, "budgets": {},
            "notes": {"cpu": "this CPU has no VNNI", "push_kernels": "flown again"}}
     assert _table(res).splitlines()[-2:] == ["note cpu: this CPU has no VNNI", "note push_kernels: flown again"]
+
+
+def test_bench_train_times_the_training_step_both_ways_and_a_panel():
+    d = run_bench(["train"], repeat=2, cpu=None)
+    assert {"train_step_48x64", "train_step_48x64_onednn", "texture_tile_727"} <= set(d["stages"])
+    for s in d["stages"].values():
+        _check_stage(s)
+    c = d["comparisons"]["train_step_48x64_over_onednn"]
+    assert c["numerator"] == "train_step_48x64" and c["denominator"] == "train_step_48x64_onednn"
+    assert c["ratio"] == d["stages"]["train_step_48x64"]["median_ms"] / d["stages"]["train_step_48x64_onednn"][
+        "median_ms"]
+    assert "thread" in d["notes"]["train"]

@@ -1,7 +1,7 @@
 """Benchmark harness: every stage's speed and the closed loop's real-time factor.
 
 In:  which groups to run (``GROUPS``: allocation, controller, physics, kf, render, tracking,
-     calibration, force, texture, hover, push, push_lab, push_texture, push_texture_int8,
+     calibration, force, texture, train, hover, push, push_lab, push_texture, push_texture_int8,
      push_texture_2c, jit), the samples per stage, the CPU for the single-core parts,
      optional trained models.
 Out: one JSON-able dict (:func:`run_bench`)::

@@ -169,6 +169,53 @@ def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
         f"{k}: {v}" for k, v in fx.notes.items() if k.startswith("texture_"))
 
 
+def bench_train(fx: Fixtures, ctx: BenchContext) -> None:
+    """The demo's largest stage, the texture training, by its step: ResNet18 on 32 frames at the
+    quick demo's 48 x 64 (forward, loss, backward, fused AdamW; the augmentation and the input
+    left out), on two threads as the demo trains, with the smallest maps as im2col
+    (``train_step_48x64``, ``TrainConfig.small_map_gemm``) and with oneDNN throughout
+    (``train_step_48x64_onednn``), side by side; and one 40 mm texture panel's build (727 x 727
+    px, ``make_texture``, one thread), 72 of which the demo's texture data need."""
+    import torch
+
+    from aerotact.perception.texture import build_resnet18
+    from aerotact.perception.texture.train import _adamw, _small_maps_as_gemm
+    from aerotact.sensors.gelsight import GelSightConfig, make_texture
+
+    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    threads = min(2, ncpu)
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(32, 3, 48, 64, generator=gen)
+    y = torch.randint(0, 7, (32,), generator=gen)
+
+    def stepper(gemm: bool):
+        torch.manual_seed(0)
+        net = build_resnet18().train()
+        opt = _adamw(net.parameters(), 1e-3, 1e-4)
+
+        def step(_i: int) -> None:
+            with _small_maps_as_gemm(net, gemm):
+                opt.zero_grad(set_to_none=True)
+                torch.nn.functional.cross_entropy(net(x), y).backward()
+                opt.step()
+        return step
+
+    ctx.progress(f"texture training step at 48 x 64, {threads} thread(s): im2col on small maps vs oneDNN")
+    with pinned(None, threads=threads):
+        calls = {"train_step_48x64": stepper(True), "train_step_48x64_onednn": stepper(False)}
+        for name, t in time_side_by_side(calls, max(2, min(ctx.repeat, 10)), inner=1, warmup=2).items():
+            ctx.stage(name, t)
+    ctx.compare("train_step_48x64_over_onednn", "train_step_48x64", "train_step_48x64_onednn")
+    ctx.result["notes"]["train"] = (f"{threads} thread(s), random frames; the demo's epoch is 44 such steps, its "
+                                    "augmentation and a validation pass over 280 frames")
+    pitch = GelSightConfig().pixel_pitch_mm
+    ctx.progress("texture panel tile, 40 mm at the sensor's pitch")
+    with pinned(ctx.cpu):
+        t = time_call(lambda i: make_texture("wood_grain", np.random.default_rng(i), 40.0, pitch),
+                      max(2, min(ctx.repeat, 5)), inner=1, warmup=1)
+    ctx.stage("texture_tile_727", t)
+
+
 # ---------------------------------------------------------------------- estimation, control
 
 
@@ -491,6 +538,7 @@ GROUPS: dict[str, Callable[[Fixtures, BenchContext], None]] = {
     "calibration": bench_calibration,
     "force": bench_force,
     "texture": bench_texture,
+    "train": bench_train,
     "hover": bench_hover,
     "push": bench_push,
     "push_lab": bench_push_lab,
