@@ -6,6 +6,7 @@ from pathlib import Path
 import typer
 from typer.testing import CliRunner
 
+from aerotact.perception.texture import TextureClassifier
 from aerotact.types import TEXTURE_CLASSES
 
 
@@ -111,8 +112,10 @@ def test_cli_indenter_presses_through_dataset_train_and_eval(tmp_path):
     d = json.loads(r.stdout)
     assert d["indenters"] == {"train": 3, "val": 3, "test": 3} and d["frames"] == 3 * (7 * 2 + 3)
     r = runner.invoke(app, ["train", "texture", "--data", str(data), "--out", str(model), "--epochs", "1",
-                            "--input-size", "32x40", "--batch-size", "8", "--json"])
+                            "--input-size", "32x40", "--batch-size", "8", "--no-small-map-gemm", "--json"])
     assert r.exit_code == 0, r.output
+    # oneDNN's kernels throughout, as asked, and the model says so
+    assert TextureClassifier.load(model).info["train_config"]["small_map_gemm"] is False
     r = runner.invoke(app, ["eval", "texture", "--model", str(model), "--data", str(data), "--repeat", "2", "--json"])
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)

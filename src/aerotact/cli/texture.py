@@ -148,6 +148,11 @@ def train_texture(
         None, "--precision", help="fp32 | bf16 | auto (bf16 where the CPU or GPU computes it natively, e.g. "
         "AVX512-BF16, else fp32): the training steps' forward pass; the model is float32 either way. Default: from "
         "the preset."),
+    small_map_gemm: bool = typer.Option(
+        True, "--small-map-gemm/--no-small-map-gemm", help="On the CPU, the training steps' convolutions on maps of "
+        "at most 6 pixels (layer4 at 48 x 64 and 64 x 80) as im2col and one matrix product (faster; the same "
+        "accuracy at rounding level); --no-small-map-gemm: oneDNN's kernels throughout, the arithmetic of models "
+        "trained before."),
     weights: Optional[Path] = typer.Option(None, "--weights", help="Local ResNet18 weights to start from (offline)."),
     resume: bool = typer.Option(False, "--resume", help="Continue from OUT.ckpt."),
     time_limit_s: Optional[float] = typer.Option(None, "--time-limit-s", help="Stop training after this long."),
@@ -214,7 +219,7 @@ def train_texture(
                           weights_path=str(weights) if weights else None, checkpoint=str(ckpt),
                           resume=resume, time_limit_s=time_limit_s, input_mode=input_mode,
                           init_model=str(init) if init else None,
-                          precision=precision or p.get("precision", "fp32"),
+                          precision=precision or p.get("precision", "fp32"), small_map_gemm=small_map_gemm,
                           **({} if variation_fraction is None else {"variation_fraction": variation_fraction}),
                           **({} if contrast_min is None else {"contrast_min": contrast_min}))
         tr = ds["train"]

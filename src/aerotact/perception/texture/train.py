@@ -6,10 +6,11 @@ In:  a train and a validation :class:`FrameSource` (camera frames (H, W, 3) uint
 Out: a :class:`~aerotact.perception.texture.model.TextureClassifier` with the weights of the
      best validation epoch, and the training history.
 
-AdamW (one fused kernel a step where PyTorch has it), one-cycle LR, augmentation applied to a
-frame and its reference alike (light ranges, and the sensor-variation ranges on a fraction
-``variation_fraction`` of the frames; :class:`TrainConfig`),
-early stopping on validation accuracy, a checkpoint after the first and the last epoch and every
+AdamW (one fused kernel a step where PyTorch has it), one-cycle LR, the convolutions on the
+smallest maps as one matrix product in the CPU steps (``TrainConfig.small_map_gemm``),
+augmentation applied to a frame and its reference alike (light ranges, and the sensor-variation
+ranges on a fraction ``variation_fraction`` of the frames; :class:`TrainConfig`), early stopping
+on validation accuracy, a checkpoint after the first and the last epoch and every
 ``checkpoint_every_s`` between, and resume from it; fine-tuning starts from a trained model
 (``TrainConfig.init_model``). PyTorch is imported only when training starts.
 
@@ -129,8 +130,9 @@ class TrainConfig(BlockConfig):
         "at most 6 pixels as im2col and one matrix product instead of oneDNN's kernel, whose weight gradient is 2-4x "
         "slower there: ResNet18's layer4 at the quick demo's 48 x 64 (2 x 2 maps) and the quick preset's 64 x 80 "
         "(2 x 3). The same network at rounding level (the same test accuracy over 10 seeds); a quick-demo step takes "
-        "about 0.77 of the time (docs/performance.md, twenty-first step). Validation, inference and the exported "
-        "model use the ordinary kernels. False: oneDNN throughout (the arithmetic of models trained before).")
+        "about 0.77 of the time, an epoch 0.85-0.87 (docs/performance.md, twenty-first step). Validation, inference "
+        "and the exported model use the ordinary kernels. False: oneDNN throughout (the arithmetic of models trained "
+        "before).")
     precision: Literal["fp32", "bf16", "auto"] = Field(
         "fp32", description="Arithmetic of the training steps' forward pass: 'fp32'; 'bf16' (autocast: convolutions "
         "and matrix products in bfloat16, the weights, their gradients, the optimiser and the validation in float32); "
