@@ -52,7 +52,7 @@ class _Bars:
 
 
 def demo(
-    profile: str = typer.Option("quick", "--profile", help="quick (3.6 min on 2 quiet AVX-512 cores, 4.3-5 "
+    profile: str = typer.Option("quick", "--profile", help="quick (3.6 min on 2 quiet AVX-512 cores, 4.2-4.8 "
                                 "on 2 AVX2-only ones; about twice that under load) | paper (the paper's sizes: "
                                 "hours)."),
     out: Optional[Path] = typer.Option(None, "--out", help="Report folder (default runs/demo-<timestamp>)."),
