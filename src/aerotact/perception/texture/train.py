@@ -130,9 +130,9 @@ class TrainConfig(BlockConfig):
         "at most 6 pixels as im2col and one matrix product instead of oneDNN's kernel, whose weight gradient is 2-4x "
         "slower there: ResNet18's layer4 at the quick demo's 48 x 64 (2 x 2 maps) and the quick preset's 64 x 80 "
         "(2 x 3). The same network at rounding level (at 48 x 64 the same test accuracy over 10 seeds; at 64 x 80 "
-        "three seeds, 98.93 against 99.05 %); a quick-demo step takes about 0.77 of the time, an epoch 0.85-0.87 (docs/performance.md, "
-        "twenty-first step). Validation, inference and the exported model use the ordinary kernels. False: oneDNN "
-        "throughout (the arithmetic of models trained before).")
+        "three seeds, 98.93 against 99.05 %); a quick-demo step takes about 0.77 of the time, an epoch 0.85-0.87 "
+        "(docs/performance.md, twenty-first step). Validation, inference and the exported model use the ordinary "
+        "kernels. False: oneDNN throughout (the arithmetic of models trained before).")
     precision: Literal["fp32", "bf16", "auto"] = Field(
         "fp32", description="Arithmetic of the training steps' forward pass: 'fp32'; 'bf16' (autocast: convolutions "
         "and matrix products in bfloat16, the weights, their gradients, the optimiser and the validation in float32); "
