@@ -132,6 +132,11 @@ def bench_force(fx: Fixtures, ctx: BenchContext) -> None:
 # ---------------------------------------------------------------------- texture
 
 
+def _usable_cpus() -> int:
+    """CPUs this process may run on (its affinity where the OS has one, else the machine's)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
     """ResNet18 texture inference per frame (resize + normalise + network + softmax): torch
     eager, onnxruntime fp32, int8 (``quantize_onnx``) and int8 after onnxruntime's
@@ -140,7 +145,7 @@ def bench_texture(fx: Fixtures, ctx: BenchContext) -> None:
 
     frames = fx.frames
     n = len(frames)
-    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    ncpu = _usable_cpus()
     threads = [1] + ([ncpu] if ncpu > 1 else [])
     for hw in TEXTURE_SIZES:
         tag = f"{hw[0]}x{hw[1]}"
@@ -182,7 +187,7 @@ def bench_train(fx: Fixtures, ctx: BenchContext) -> None:
     from aerotact.perception.texture.train import _adamw, _small_maps_as_gemm
     from aerotact.sensors.gelsight import GelSightConfig, make_texture
 
-    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    ncpu = _usable_cpus()
     threads = min(2, ncpu)
     gen = torch.Generator().manual_seed(0)
     x = torch.randn(32, 3, 48, 64, generator=gen)
